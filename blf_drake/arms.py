@@ -1,0 +1,96 @@
+"""Arm models: find a model file and load it into a MultibodyPlant.
+
+An arm is named after a file in the project's ``models/`` folder (installed
+as the data package ``blf_drake.models``), e.g. ``two_link_direct_drive``,
+or given as a path to a URDF or SDF file of the user's own.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from pathlib import Path
+
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
+
+MODEL_SUFFIXES = (".urdf", ".sdf")
+
+
+def shipped_models() -> list[str]:
+    """Names of the arm models shipped with the project."""
+    folder = importlib.resources.files("blf_drake.models")
+    return sorted(
+        Path(f.name).stem for f in folder.iterdir() if f.name.endswith(MODEL_SUFFIXES)
+    )
+
+
+def find_model(arm: str) -> Path:
+    """Returns the model file for a shipped model name or a file path."""
+    folder = importlib.resources.files("blf_drake.models")
+    for suffix in MODEL_SUFFIXES:
+        candidate = folder / f"{arm}{suffix}"
+        if candidate.is_file():
+            return Path(str(candidate))
+    path = Path(arm).expanduser()
+    if path.suffix.lower() not in MODEL_SUFFIXES:
+        raise ValueError(
+            f"arm = '{arm}': not a shipped model ({', '.join(shipped_models())}) "
+            "nor a .urdf/.sdf file"
+        )
+    if not path.is_file():
+        raise ValueError(f"arm = '{arm}': model file not found")
+    try:
+        path.read_bytes()
+    except OSError as error:
+        raise ValueError(f"arm = '{arm}': model file unreadable ({error})") from None
+    return path
+
+
+def add_arm(plant: MultibodyPlant, arm: str) -> Path:
+    """Parses the arm into ``plant`` (not finalized); returns the model file."""
+    path = find_model(arm)
+    try:
+        Parser(plant).AddModels(str(path))
+    except Exception as error:  # Drake raises RuntimeError with the parser's text
+        message = str(error).strip().splitlines()[0] if str(error).strip() else ""
+        raise ValueError(f"arm = '{arm}': cannot parse the model ({message})") from None
+    return path
+
+
+def check_arm(plant: MultibodyPlant, *, revolute_only: bool = False) -> None:
+    """Raises ValueError unless ``plant`` is a fixed-base, fully actuated arm.
+
+    Every joint with degrees of freedom must be revolute or prismatic (only
+    revolute if ``revolute_only``) and driven by an actuator.
+    """
+    if not plant.is_finalized():
+        raise ValueError("the plant must be finalized")
+    floating = [plant.get_body(i).name() for i in plant.GetFloatingBaseBodies()]
+    if floating:
+        raise ValueError(
+            f"the arm has a floating base (bodies {floating}); weld its base "
+            "link to the world"
+        )
+    if plant.num_velocities() == 0:
+        raise ValueError("the arm has no joints with degrees of freedom")
+    actuated = {
+        plant.get_joint_actuator(i).joint().index()
+        for i in plant.GetJointActuatorIndices()
+    }
+    allowed = (RevoluteJoint,) if revolute_only else (RevoluteJoint, PrismaticJoint)
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_velocities() == 0:
+            continue
+        if not isinstance(joint, allowed):
+            kinds = "revolute" if revolute_only else "revolute or prismatic"
+            raise ValueError(
+                f"joint '{joint.name()}' is a {joint.type_name()} joint; "
+                f"only {kinds} joints are supported here"
+            )
+        if index not in actuated:
+            raise ValueError(
+                f"joint '{joint.name()}' has no actuator (a URDF needs a "
+                "<transmission> per joint)"
+            )

@@ -1,0 +1,126 @@
+"""The tracking-error gain designs of the paper, each with its barrier term.
+
+For joint i with bound Δ_i > 0 and gain k_i > 0 (all maps act per joint):
+
+- ``log``   (eq. Keln):  Ke_i(e) = k_i / (Δ_i² − e_i²),
+  barrier term of V (eq. Vl): (k_i/2) ln(Δ_i² / (Δ_i² − e_i²)).
+- ``tan``   (eq. Ketr):  Ke_i(e) = k_i (1 + tan²(π/2 · e_i²/Δ_i²)),
+  barrier term (eq. Vt): (k_i Δ_i²/π) tan(π/2 · e_i²/Δ_i²); k_i = 1 is the
+  paper's second design.
+- ``const``: Ke_i = k_i, term (k_i/2) e_i²: plain desired compensation, the
+  baseline with no constraint guarantee.
+
+In each design the gradient of the barrier term is Ke(e) e, which is what
+makes e^T Ke ė appear in V̇ (eqs. Vldot1a, Vtdot1a). Because V does not grow
+where the theorem's conditions hold, each barrier term is bounded by V(0),
+which certifies a bound on |e_i| before any simulation. Pure numpy.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+
+class GainDesign(ABC):
+    """A diagonal tracking-error gain Ke(e) with its barrier potential."""
+
+    name: str = ""
+    #: Whether the design keeps |e_i| < Δ_i (a barrier design).
+    constrains_error: bool = True
+
+    def __init__(self, k: np.ndarray, Delta: np.ndarray):
+        self.k = np.asarray(k, dtype=float).copy()
+        self.Delta = np.asarray(Delta, dtype=float).copy()
+        if self.k.shape != self.Delta.shape or self.k.ndim != 1:
+            raise ValueError(
+                f"design '{self.name}': k has {self.k.size} entries and Delta "
+                f"{self.Delta.size}; they must match the number of joints"
+            )
+        if not np.all(np.isfinite(self.k)) or np.any(self.k <= 0):
+            raise ValueError(f"design '{self.name}': k = {self.k.tolist()} must be > 0")
+        if not np.all(np.isfinite(self.Delta)) or np.any(self.Delta <= 0):
+            raise ValueError(
+                f"design '{self.name}': Delta = {self.Delta.tolist()} must be > 0"
+            )
+
+    @abstractmethod
+    def gain(self, e: np.ndarray) -> np.ndarray:
+        """Returns the diagonal of Ke(e)."""
+
+    @abstractmethod
+    def potential(self, e: np.ndarray) -> float:
+        """Returns the barrier term of V, whose gradient is Ke(e) e."""
+
+    @abstractmethod
+    def certified_bound(self, V0: float) -> np.ndarray | None:
+        """Returns the a-priori bound on |e_i| implied by V ≤ V(0), or None."""
+
+    def gain_at_zero(self) -> np.ndarray:
+        return self.gain(np.zeros_like(self.k))
+
+
+class LogBarrier(GainDesign):
+    """Ke_i = k_i / (Δ_i² − e_i²), eq. (Keln)."""
+
+    name = "log"
+
+    def gain(self, e: np.ndarray) -> np.ndarray:
+        return self.k / (self.Delta**2 - e**2)
+
+    def potential(self, e: np.ndarray) -> float:
+        D2 = self.Delta**2
+        return float(np.sum(0.5 * self.k * np.log(D2 / (D2 - e**2))))
+
+    def certified_bound(self, V0: float) -> np.ndarray:
+        # (k_i/2) ln(Δ²/(Δ² − e²)) ≤ V0  ⇔  e² ≤ Δ² (1 − exp(−2 V0 / k_i)).
+        return self.Delta * np.sqrt(-np.expm1(-2.0 * V0 / self.k))
+
+
+class TanBarrier(GainDesign):
+    """Ke_i = k_i (1 + tan²(π/2 · e_i²/Δ_i²)), eq. (Ketr)."""
+
+    name = "tan"
+
+    def gain(self, e: np.ndarray) -> np.ndarray:
+        return self.k * (1.0 + np.tan(0.5 * np.pi * e**2 / self.Delta**2) ** 2)
+
+    def potential(self, e: np.ndarray) -> float:
+        D2 = self.Delta**2
+        return float(np.sum(self.k * D2 / np.pi * np.tan(0.5 * np.pi * e**2 / D2)))
+
+    def certified_bound(self, V0: float) -> np.ndarray:
+        # (k Δ²/π) tan(π/2 e²/Δ²) ≤ V0  ⇔  e² ≤ Δ² (2/π) arctan(π V0 / (k Δ²)).
+        D2 = self.Delta**2
+        return self.Delta * np.sqrt(2.0 / np.pi * np.arctan(np.pi * V0 / (self.k * D2)))
+
+
+class ConstantGain(GainDesign):
+    """Ke = diag(k): the unconstrained desired-compensation baseline."""
+
+    name = "const"
+    constrains_error = False
+
+    def gain(self, e: np.ndarray) -> np.ndarray:
+        return self.k + 0.0 * e
+
+    def potential(self, e: np.ndarray) -> float:
+        return float(np.sum(0.5 * self.k * e**2))
+
+    def certified_bound(self, V0: float) -> None:
+        return None
+
+
+GAIN_DESIGNS: dict[str, type[GainDesign]] = {
+    cls.name: cls for cls in (LogBarrier, TanBarrier, ConstantGain)
+}
+
+
+def make_gain_design(name: str, k: np.ndarray, Delta: np.ndarray) -> GainDesign:
+    """Returns the design called ``name`` ('log', 'tan' or 'const')."""
+    if name not in GAIN_DESIGNS:
+        raise ValueError(
+            f"unknown design '{name}'; choose one of {sorted(GAIN_DESIGNS)}"
+        )
+    return GAIN_DESIGNS[name](k, Delta)

@@ -1,0 +1,120 @@
+"""The control law of the paper, written once, in pure numpy.
+
+Symbols (n joints, p parameters):
+    e = qd − q                          tracking error, eq. (e)
+    r = ė + α e                         filtered error, eq. (r)
+    τ = Yd θ̂ + Kr r + Ke(e) e + vR      control torque, eq. (tau)
+    vR = (kn ρ1(‖e‖)² + ρ2(‖e‖)) r      robust damping term, eq. (vr)
+    θ̂' = Γ Ydᵀ r                        adaptation law, eq. (update)
+with α, Kr, Γ positive diagonal (stored as their diagonals), kn > 0 and
+ρ(s) = c0 + c1 s for each of ρ1, ρ2 (non-negative and non-decreasing).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+def check_vector(
+    name: str,
+    value,
+    size: int | None = None,
+    *,
+    positive: bool = True,
+    nonnegative: bool = False,
+) -> np.ndarray:
+    """Returns ``value`` as a float vector, or raises ValueError naming ``name``."""
+    array = np.atleast_1d(np.asarray(value, dtype=float))
+    shown = np.asarray(value).tolist()
+    if array.ndim != 1:
+        raise ValueError(f"{name} = {shown}: must be a list of numbers")
+    if size is not None and array.size != size:
+        raise ValueError(
+            f"{name} = {shown}: must have {size} entries, not {array.size}"
+        )
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} = {shown}: must be finite (no NaN or infinity)")
+    if positive and np.any(array <= 0):
+        raise ValueError(f"{name} = {shown}: every entry must be > 0")
+    if nonnegative and np.any(array < 0):
+        raise ValueError(f"{name} = {shown}: every entry must be >= 0")
+    return array
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlGains:
+    """The constant gains of eqs. (r), (tau), (vr), (update).
+
+    ``alpha``, ``Kr`` (n entries) and ``Gamma`` (p entries) are the diagonals
+    of positive diagonal matrices; ``rho1`` and ``rho2`` are (c0, c1) of
+    ρ(s) = c0 + c1 s, non-negative. Sizes are checked by the controller,
+    which knows n and p.
+    """
+
+    alpha: np.ndarray
+    Kr: np.ndarray
+    Gamma: np.ndarray
+    kn: float
+    rho1: tuple[float, float]
+    rho2: tuple[float, float]
+
+    def __post_init__(self):
+        set_field = object.__setattr__  # frozen: converted once, here
+        for name in ("alpha", "Kr", "Gamma"):
+            set_field(self, name, check_vector(name, getattr(self, name)))
+        set_field(self, "kn", float(check_vector("kn", self.kn, 1)[0]))
+        for name in ("rho1", "rho2"):
+            value = check_vector(
+                name, getattr(self, name), 2, positive=False, nonnegative=True
+            )
+            set_field(self, name, (float(value[0]), float(value[1])))
+
+
+def tracking_error(qd: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """e = qd − q, eq. (e)."""
+    return qd - q
+
+
+def filtered_error(e: np.ndarray, e_dot: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """r = ė + α e, eq. (r)."""
+    return e_dot + alpha * e
+
+
+def rho(coefficients: tuple[float, float], s: float) -> float:
+    """ρ(s) = c0 + c1 s, the bounding function of eq. (chiBound)."""
+    return coefficients[0] + coefficients[1] * s
+
+
+def robust_gain(gains: ControlGains, e: np.ndarray) -> float:
+    """kn ρ1(‖e‖)² + ρ2(‖e‖), the scalar gain of vR in eq. (vr)."""
+    s = float(np.linalg.norm(e))
+    return gains.kn * rho(gains.rho1, s) ** 2 + rho(gains.rho2, s)
+
+
+def control_torque(
+    gains: ControlGains,
+    Yd: np.ndarray,
+    theta_hat: np.ndarray,
+    e: np.ndarray,
+    r: np.ndarray,
+    Ke: np.ndarray,
+) -> np.ndarray:
+    """τ = Yd θ̂ + Kr r + Ke(e) e + (kn ρ1² + ρ2) r, eqs. (tau) and (vr)."""
+    return Yd @ theta_hat + gains.Kr * r + Ke * e + robust_gain(gains, e) * r
+
+
+def parameter_rate(gains: ControlGains, Yd: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """θ̂' = Γ Ydᵀ r, eq. (update)."""
+    return gains.Gamma * (Yd.T @ r)
+
+
+def gain_condition_margin(gains: ControlGains, Ke: np.ndarray) -> float:
+    """λmin(Ke α) − 1/(4 kn): the theorem needs it > 0 (eq. Vldot4)."""
+    return float(np.min(Ke * gains.alpha) - 1.0 / (4.0 * gains.kn))
+
+
+def beta(gains: ControlGains, Ke: np.ndarray) -> float:
+    """β = min{λmin(Kr), λmin(Ke α) − 1/(4 kn)}, eq. (beta1)."""
+    return min(float(np.min(gains.Kr)), gain_condition_margin(gains, Ke))

@@ -1,0 +1,286 @@
+"""The paper's position-constrained desired-compensation adaptive controller.
+
+A LeafSystem with continuous state θ̂ (the parameter estimate). The law
+itself lives in :mod:`blf_drake.control_law` and the gain designs in
+:mod:`blf_drake.barriers`; this module wires them to ports.
+
+Analysis outputs need the true model: the controller is given a plant (the
+one it drives) and reads M(q), C, G, Fd and θ from a plant context of its
+own. They are computed only when their ports are evaluated and never enter τ.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
+
+from blf_drake.barriers import GainDesign
+from blf_drake.control_law import (
+    ControlGains,
+    check_vector,
+    control_torque,
+    filtered_error,
+    parameter_rate,
+    tracking_error,
+)
+from blf_drake.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
+
+
+@dataclasses.dataclass
+class _Signals:
+    """What τ and θ̂' share at one context (one cache entry)."""
+
+    q: np.ndarray
+    v: np.ndarray
+    qdd_desired: np.ndarray
+    e: np.ndarray
+    e_dot: np.ndarray
+    r: np.ndarray
+    Ke: np.ndarray
+    theta_hat: np.ndarray
+    tau: np.ndarray
+    theta_hat_dot: np.ndarray
+
+
+class ConstrainedAdaptiveController(LeafSystem):
+    """τ = Yd θ̂ + Kr r + Ke(e) e + (kn ρ1² + ρ2) r, θ̂' = Γ Ydᵀ r.
+
+    .. pydrake_system::
+
+        name: ConstrainedAdaptiveController
+        input_ports:
+        - estimated_state
+        - desired_state
+        - desired_acceleration
+        output_ports:
+        - generalized_force
+        - estimated_parameters
+        - tracking_error
+        - filtered_error
+        - barrier_gain
+        - lyapunov_value
+        - lyapunov_rate
+
+    ``estimated_state`` is (q, v), ``desired_state`` (qd, qd'),
+    ``desired_acceleration`` qd''; ``generalized_force`` is τ in velocity
+    order; ``estimated_parameters`` is θ̂; ``barrier_gain`` the diagonal of
+    Ke(e); ``lyapunov_value`` is
+    V = ½ rᵀ M(q) r + (barrier term) + ½ θ̃ᵀ Γ⁻¹ θ̃ with θ̃ = θ − θ̂, and
+    ``lyapunov_rate`` its exact time derivative along the closed loop.
+
+    Parameters
+    ----------
+    plant : the finalized plant the controller drives (used for analysis
+        ports only).
+    regressor : object with ``calc(q, v, vd) -> (n, p)`` and
+        ``parameters(plant_context) -> (p,)``; Yd = calc(qd, qd', qd'').
+    design : the tracking-error gain design Ke(e).
+    gains : α, Kr, Γ, kn, ρ1, ρ2.
+    theta_hat0 : θ̂(0), p entries.
+    theta : the true θ for the analysis ports; by default read from the
+        plant through ``regressor.parameters``.
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        regressor,
+        design: GainDesign,
+        gains: ControlGains,
+        theta_hat0: np.ndarray,
+        theta: np.ndarray | None = None,
+    ):
+        super().__init__()
+        n = plant.num_velocities()
+        self._plant = plant
+        self._plant_context = plant.CreateDefaultContext()
+        p = regressor.num_parameters
+        for name, value, size in (
+            ("alpha", gains.alpha, n),
+            ("Kr", gains.Kr, n),
+            ("Gamma", gains.Gamma, p),
+            ("k", design.k, n),
+            ("Delta", design.Delta, n),
+        ):
+            check_vector(name, value, size)
+        self._n = n
+        self._regressor = regressor
+        self._design = design
+        self._gains = gains
+        self._theta = (
+            regressor.parameters(self._plant_context)
+            if theta is None
+            else check_vector("theta", theta, p, positive=False)
+        )
+        theta_hat0 = check_vector("theta_hat0", theta_hat0, p, positive=False)
+
+        self._estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        self._desired_state = self.DeclareVectorInputPort("desired_state", 2 * n)
+        self._desired_acceleration = self.DeclareVectorInputPort(
+            "desired_acceleration", n
+        )
+        self.DeclareContinuousState(BasicVector(theta_hat0))
+
+        desired = {self._desired_state.ticket(), self._desired_acceleration.ticket()}
+        self._Yd_cache = self.DeclareCacheEntry(
+            "desired regressor Yd",
+            self._MakeValueProducer(self._CalcDesiredRegressor),
+            prerequisites_of_calc=desired,
+        )
+        self._signals_cache = self.DeclareCacheEntry(
+            "control signals",
+            self._MakeValueProducer(self._CalcSignals),
+            prerequisites_of_calc={
+                self._estimated_state.ticket(),
+                self._Yd_cache.ticket(),
+                self.xc_ticket(),
+                *desired,
+            },
+        )
+        signals = {self._signals_cache.ticket()}
+
+        def vector_output(name, size, calc, prerequisites=signals):
+            return self.DeclareVectorOutputPort(
+                name, BasicVector(size), calc, prerequisites_of_calc=prerequisites
+            )
+
+        vector_output(
+            "generalized_force",
+            n,
+            lambda c, out: out.SetFromVector(self._Signals(c).tau),
+        )
+        vector_output(
+            "estimated_parameters",
+            p,
+            lambda c, out: out.SetFromVector(
+                c.get_continuous_state_vector().CopyToVector()
+            ),
+            {self.xc_ticket()},
+        )
+        vector_output(
+            "tracking_error", n, lambda c, out: out.SetFromVector(self._Signals(c).e)
+        )
+        vector_output(
+            "filtered_error", n, lambda c, out: out.SetFromVector(self._Signals(c).r)
+        )
+        vector_output(
+            "barrier_gain", n, lambda c, out: out.SetFromVector(self._Signals(c).Ke)
+        )
+        vector_output(
+            "lyapunov_value",
+            1,
+            lambda c, out: out.SetAtIndex(0, self.CalcLyapunovValue(c)),
+        )
+        vector_output(
+            "lyapunov_rate",
+            1,
+            lambda c, out: out.SetAtIndex(0, self.CalcLyapunovRate(c)),
+        )
+
+    @staticmethod
+    def _MakeValueProducer(calc):
+        return ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=calc)
+
+    # Accessors for users of the controller.
+    @property
+    def design(self) -> GainDesign:
+        return self._design
+
+    @property
+    def gains(self) -> ControlGains:
+        return self._gains
+
+    @property
+    def regressor(self):
+        return self._regressor
+
+    @property
+    def theta(self) -> np.ndarray:
+        """The true θ the analysis ports use (never used in τ)."""
+        return self._theta.copy()
+
+    # Calculations.
+    def _CalcDesiredRegressor(self, context: Context, value: AbstractValue) -> None:
+        n = self._n
+        xd = self._desired_state.Eval(context)
+        qdd = self._desired_acceleration.Eval(context)
+        value.set_value(self._regressor.calc(xd[:n], xd[n:], qdd))
+
+    def _CalcSignals(self, context: Context, value: AbstractValue) -> None:
+        n, gains = self._n, self._gains
+        x = self._estimated_state.Eval(context)
+        xd = self._desired_state.Eval(context)
+        qdd = self._desired_acceleration.Eval(context)
+        Yd = self._Yd_cache.Eval(context)
+        q, v = x[:n], x[n:]
+        e = tracking_error(xd[:n], q)
+        e_dot = tracking_error(xd[n:], v)
+        r = filtered_error(e, e_dot, gains.alpha)
+        Ke = self._design.gain(e)
+        theta_hat = context.get_continuous_state_vector().CopyToVector()
+        value.set_value(
+            _Signals(
+                q=q,
+                v=v,
+                qdd_desired=qdd,
+                e=e,
+                e_dot=e_dot,
+                r=r,
+                Ke=Ke,
+                theta_hat=theta_hat,
+                tau=control_torque(gains, Yd, theta_hat, e, r, Ke),
+                theta_hat_dot=parameter_rate(gains, Yd, r),
+            )
+        )
+
+    def _Signals(self, context: Context) -> _Signals:
+        return self._signals_cache.Eval(context)
+
+    def DoCalcTimeDerivatives(self, context: Context, derivatives) -> None:
+        derivatives.get_mutable_vector().SetFromVector(
+            self._Signals(context).theta_hat_dot
+        )
+
+    def CalcLyapunovValue(self, context: Context) -> float:
+        """V = ½ rᵀ M(q) r + (barrier term) + ½ θ̃ᵀ Γ⁻¹ θ̃, eqs. (Vl), (Vt)."""
+        s = self._Signals(context)
+        M = mass_matrix(self._plant, self._plant_context, s.q)
+        theta_tilde = self._theta - s.theta_hat
+        return float(
+            0.5 * s.r @ M @ s.r
+            + self._design.potential(s.e)
+            + 0.5 * theta_tilde @ (theta_tilde / self._gains.Gamma)
+        )
+
+    def CalcLyapunovRate(self, context: Context) -> float:
+        """V̇ along the closed loop, exact, from the state derivative.
+
+        With the plant's own dynamics M q̈ = τ − C v − G − Fd v,
+        M ṙ = M(qd'' + α ė) + C v + G + Fd v − τ, which is Drake's inverse
+        dynamics at acceleration qd'' + α ė minus τ; ½ rᵀ Ṁ r = rᵀ C(q, v) r
+        (Property 2); the barrier term changes at (Ke e)ᵀ ė; and
+        d/dt ½ θ̃ᵀ Γ⁻¹ θ̃ = −θ̃ᵀ Γ⁻¹ θ̂'. Hence (eqs. Vldot1, Vtdot1)
+        V̇ = rᵀ(ID(q, v, qd'' + α ė) − τ) + rᵀ C(q, v) r + (Ke e)ᵀ ė
+            − θ̃ᵀ Γ⁻¹ θ̂'.
+        """
+        s = self._Signals(context)
+        plant, plant_context = self._plant, self._plant_context
+        alpha = self._gains.alpha
+        M_r_dot = (
+            inverse_dynamics(
+                plant, plant_context, s.q, s.v, s.qdd_desired + alpha * s.e_dot
+            )
+            - s.tau
+        )
+        half_r_Mdot_r = s.r @ coriolis_bilinear(plant, plant_context, s.q, s.v, s.r)
+        theta_tilde = self._theta - s.theta_hat
+        return float(
+            s.r @ M_r_dot
+            + half_r_Mdot_r
+            + (s.Ke * s.e) @ s.e_dot
+            - theta_tilde @ (s.theta_hat_dot / self._gains.Gamma)
+        )

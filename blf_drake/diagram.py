@@ -1,0 +1,153 @@
+"""Builders that wire the closed loop: arm, desired trajectory, controller.
+
+    desired_trajectory ──desired_state, desired_acceleration──▶ controller
+    plant ──state──▶ controller ──generalized_force──▶ plant (actuation)
+
+Analysis signals are logged with Drake's ``VectorLogSink`` at a fixed
+period (1 ms by default), fine enough for the metrics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import MatrixGain, VectorLogSink
+
+from blf_drake import regressor
+from blf_drake.arms import add_arm, check_arm
+from blf_drake.barriers import GainDesign
+from blf_drake.control_law import ControlGains
+from blf_drake.controller import ConstrainedAdaptiveController
+from blf_drake.trajectories import DesiredTrajectory, DesiredTrajectorySource
+
+#: Controller outputs logged for analysis, besides τ and θ̂.
+ANALYSIS_PORTS = (
+    "tracking_error",
+    "filtered_error",
+    "barrier_gain",
+    "lyapunov_value",
+    "lyapunov_rate",
+)
+
+
+@dataclasses.dataclass
+class ClosedLoop:
+    """A built closed-loop diagram and handles to its named parts."""
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    controller: ConstrainedAdaptiveController
+    trajectory_source: DesiredTrajectorySource
+    loggers: dict[str, VectorLogSink]
+
+
+def MakeArmPlant(builder: DiagramBuilder, arm: str) -> MultibodyPlant:
+    """Adds a continuous-time plant of the arm (finalized) and a SceneGraph."""
+    plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    plant.set_name("plant")
+    add_arm(plant, arm)
+    plant.Finalize()
+    check_arm(plant)
+    return plant
+
+
+def MakeRegressor(plant: MultibodyPlant, kind: str):
+    """The regressor called ``kind``: 'paper', 'automatic' or 'automatic_base'."""
+    if kind == "paper":
+        check_arm(plant, revolute_only=True)
+        return regressor.TwoLinkPaperRegressor(plant)
+    if kind in ("automatic", "automatic_base"):
+        return regressor.JointTorqueRegressor(plant, base=kind == "automatic_base")
+    raise ValueError(
+        f"regressor = '{kind}': choose one of 'paper', 'automatic', 'automatic_base'"
+    )
+
+
+def ConnectClosedLoop(
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    controller: ConstrainedAdaptiveController,
+    trajectory: DesiredTrajectory,
+    *,
+    log_period: float | None = 1e-3,
+    log_analysis: bool = True,
+) -> ClosedLoop:
+    """Adds the trajectory source and loggers and connects the loop."""
+    builder.AddNamedSystem("controller", controller)
+    source = builder.AddNamedSystem(
+        "desired_trajectory", DesiredTrajectorySource(trajectory)
+    )
+    builder.Connect(
+        plant.get_state_output_port(), controller.GetInputPort("estimated_state")
+    )
+    for name in ("desired_state", "desired_acceleration"):
+        builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
+    # τ is in velocity order; the actuation input is in actuator order.
+    B = plant.MakeActuationMatrix()
+    torque = controller.GetOutputPort("generalized_force")
+    if not np.array_equal(B, np.eye(B.shape[0])):
+        to_actuators = builder.AddNamedSystem("to_actuators", MatrixGain(B.T))
+        builder.Connect(torque, to_actuators.get_input_port())
+        torque = to_actuators.get_output_port()
+    builder.Connect(torque, plant.get_actuation_input_port())
+
+    loggers: dict[str, VectorLogSink] = {}
+    if log_period is not None:
+        logged = {
+            "state": plant.get_state_output_port(),
+            "desired_state": source.GetOutputPort("desired_state"),
+            "generalized_force": controller.GetOutputPort("generalized_force"),
+            "estimated_parameters": controller.GetOutputPort("estimated_parameters"),
+        }
+        if log_analysis:
+            logged.update({p: controller.GetOutputPort(p) for p in ANALYSIS_PORTS})
+        for name, port in logged.items():
+            sink = builder.AddNamedSystem(
+                f"log_{name}", VectorLogSink(port.size(), log_period)
+            )
+            builder.Connect(port, sink.get_input_port())
+            loggers[name] = sink
+    diagram = builder.Build()
+    diagram.set_name("closed_loop")
+    return ClosedLoop(diagram, plant, controller, source, loggers)
+
+
+def MakeClosedLoop(
+    arm: str,
+    trajectory: DesiredTrajectory,
+    design: GainDesign,
+    gains: ControlGains,
+    *,
+    regressor: str = "automatic",
+    theta_hat0: np.ndarray | None = None,
+    theta_hat0_scale: float = 0.0,
+    log_period: float | None = 1e-3,
+    log_analysis: bool = True,
+) -> ClosedLoop:
+    """Builds the closed loop of the arm under the paper's controller.
+
+    θ̂(0) is ``theta_hat0`` if given, else ``theta_hat0_scale`` times the
+    arm's true θ. ``log_period=None`` adds no loggers.
+    """
+    builder = DiagramBuilder()
+    plant = MakeArmPlant(builder, arm)
+    if trajectory.num_joints != plant.num_velocities():
+        raise ValueError(
+            f"the desired trajectory has {trajectory.num_joints} joints; the arm "
+            f"has {plant.num_velocities()}"
+        )
+    Y = MakeRegressor(plant, regressor)
+    if theta_hat0 is None:
+        theta_hat0 = theta_hat0_scale * Y.parameters(plant.CreateDefaultContext())
+    controller = ConstrainedAdaptiveController(plant, Y, design, gains, theta_hat0)
+    return ConnectClosedLoop(
+        builder,
+        plant,
+        controller,
+        trajectory,
+        log_period=log_period,
+        log_analysis=log_analysis,
+    )

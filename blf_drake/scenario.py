@@ -1,0 +1,381 @@
+"""Scenario files: the schema (a contract), loading, checking, running.
+
+A scenario is YAML loaded into the dataclasses below with Drake's
+``yaml_load_typed``; unknown keys are errors. Shipped scenarios live in the
+package (``blf_drake/scenarios``) and are run by name (``paper``) or by path.
+Every check runs before any simulation and raises :class:`ScenarioError`
+naming the field and its value.
+"""
+
+# No `from __future__ import annotations` here: Drake's yaml_load_typed reads
+# dataclass field types, which must stay real types, not strings.
+
+import dataclasses
+import importlib.resources
+import math
+import typing
+from pathlib import Path
+
+import numpy as np
+import yaml
+from pydrake.common.yaml import yaml_load_data, yaml_load_typed
+from pydrake.systems.framework import DiagramBuilder
+
+from blf_drake.barriers import GAIN_DESIGNS, GainDesign, make_gain_design
+from blf_drake.control_law import ControlGains, check_vector
+from blf_drake.diagram import ClosedLoop, MakeArmPlant, MakeClosedLoop, MakeRegressor
+from blf_drake.simulation import IntegratorSettings, Simulate, SimulationResult
+from blf_drake.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
+
+REGRESSORS = ("paper", "automatic", "automatic_base")
+TRAJECTORY_KINDS = ("sine_ramp", "piecewise_polynomial")
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot run, with the field and value at fault."""
+
+
+@dataclasses.dataclass
+class TrajectoryConfig:
+    """``sine_ramp``: qd_i = a_i sin(w_i t)(1 − exp(−b t³)), w in rad/s
+    (one value or one per joint), b = ``ramp`` in 1/s³.
+    ``piecewise_polynomial``: a C² cubic through ``knots`` (one row of n
+    positions per entry of ``times``) with zero end velocities."""
+
+    kind: str = "sine_ramp"
+    amplitude: list[float] = dataclasses.field(default_factory=list)
+    frequency: list[float] = dataclasses.field(default_factory=lambda: [1.0])
+    ramp: float = 0.3
+    times: list[float] = dataclasses.field(default_factory=list)
+    knots: list[list[float]] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class InitialStateConfig:
+    q: list[float] = dataclasses.field(default_factory=list)
+    v: list[float] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class DesignConfig:
+    k: list[float] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class ControllerConfig:
+    """Gains of the law; ``Gamma`` has p entries, or one for all."""
+
+    alpha: list[float] = dataclasses.field(default_factory=list)
+    Kr: list[float] = dataclasses.field(default_factory=list)
+    Delta: list[float] = dataclasses.field(default_factory=list)
+    Gamma: list[float] = dataclasses.field(default_factory=list)
+    kn: float = 1.0
+    rho1: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0])
+    rho2: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0])
+    designs: dict[str, DesignConfig] = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass
+class SimulatorSettingsConfig:
+    """Optional; defaults are error-controlled RK3 at accuracy 1e-6."""
+
+    integrator: str = "runge_kutta3"
+    accuracy: float = 1e-6
+    max_step_size: float = 1e-3
+    error_control: bool = True
+
+
+@dataclasses.dataclass
+class Scenario:
+    arm: str = ""
+    regressor: str = "paper"
+    duration: float = 10.0
+    trajectory: TrajectoryConfig = dataclasses.field(default_factory=TrajectoryConfig)
+    initial_state: InitialStateConfig = dataclasses.field(
+        default_factory=InitialStateConfig
+    )
+    theta_hat0_scale: float = 0.0
+    controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
+    simulator: SimulatorSettingsConfig = dataclasses.field(
+        default_factory=SimulatorSettingsConfig
+    )
+    #: Where the scenario came from (not a YAML key).
+    name: str = dataclasses.field(default="", metadata={"yaml": False})
+
+
+# ---------------------------------------------------------------- loading
+
+
+def shipped_scenarios() -> list[str]:
+    folder = importlib.resources.files("blf_drake.scenarios")
+    return sorted(
+        Path(f.name).stem for f in folder.iterdir() if f.name.endswith(".yaml")
+    )
+
+
+def find_scenario(name_or_path: str) -> Path:
+    candidate = (
+        importlib.resources.files("blf_drake.scenarios") / f"{name_or_path}.yaml"
+    )
+    if candidate.is_file():
+        return Path(str(candidate))
+    path = Path(name_or_path).expanduser()
+    if not path.is_file():
+        raise ScenarioError(
+            f"scenario '{name_or_path}': no such file nor shipped scenario "
+            f"({', '.join(shipped_scenarios())})"
+        )
+    return path
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    """Loads a shipped scenario by name, or a scenario file by path."""
+    path = find_scenario(name_or_path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise ScenarioError(
+            f"scenario '{name_or_path}': unreadable ({error})"
+        ) from None
+    scenario = parse_scenario(text)
+    scenario.name = path.stem
+    return scenario
+
+
+def parse_scenario(text: str) -> Scenario:
+    """Parses scenario YAML text; checks keys and shapes, not values."""
+    try:
+        raw = yaml_load_data(text)
+    except Exception as error:
+        first = str(error).strip().splitlines()[0]
+        raise ScenarioError(f"scenario is not valid YAML: {first}") from None
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"scenario must be a mapping of keys, not {raw!r}")
+    _check_shape(Scenario, raw, "")
+    # One frequency for all joints may be written as a plain number.
+    trajectory = raw.get("trajectory", {})
+    if isinstance(trajectory.get("frequency"), int | float):
+        trajectory["frequency"] = [trajectory["frequency"]]
+    try:
+        # (Key order is kept: designs run and print in the order written.)
+        return yaml_load_typed(
+            schema=Scenario, data=yaml.safe_dump(raw, sort_keys=False)
+        )
+    except Exception as error:  # a type the shape check let through
+        first = str(error).strip().splitlines()[0]
+        raise ScenarioError(f"scenario: {first}") from None
+
+
+def _yaml_fields(schema) -> dict[str, typing.Any]:
+    hints = typing.get_type_hints(schema)
+    return {
+        f.name: hints[f.name]
+        for f in dataclasses.fields(schema)
+        if f.metadata.get("yaml", True)
+    }
+
+
+def _check_shape(schema, raw, path: str) -> None:
+    """Unknown keys, and lists or mappings where numbers belong (and back)."""
+    fields = _yaml_fields(schema)
+    for key, value in raw.items():
+        where = f"{path}{key}"
+        if key not in fields:
+            raise ScenarioError(
+                f"unknown key '{where}' (known here: {', '.join(fields)})"
+            )
+        _check_value(fields[key], value, where)
+
+
+def _check_value(kind, value, where: str) -> None:
+    origin = typing.get_origin(kind)
+    if dataclasses.is_dataclass(kind):
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where} = {value!r}: must be a mapping of keys")
+        _check_shape(kind, value, where + ".")
+    elif origin is dict:
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where} = {value!r}: must be a mapping")
+        item_kind = typing.get_args(kind)[1]
+        for key, item in value.items():
+            _check_value(item_kind, item, f"{where}.{key}")
+    elif origin is list:
+        item_kind = typing.get_args(kind)[0]
+        if where.endswith("frequency") and isinstance(value, int | float):
+            return
+        if not isinstance(value, list):
+            raise ScenarioError(f"{where} = {value!r}: must be a list")
+        for i, item in enumerate(value):
+            _check_value(item_kind, item, f"{where}[{i}]")
+    elif kind is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ScenarioError(f"{where} = {value!r}: must be a number")
+    elif kind is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{where} = {value!r}: must be true or false")
+    elif kind is str and not isinstance(value, str):
+        raise ScenarioError(f"{where} = {value!r}: must be a string")
+
+
+# --------------------------------------------------------------- checking
+
+
+@dataclasses.dataclass
+class PreparedScenario:
+    """A checked scenario with its objects built, ready to simulate."""
+
+    scenario: Scenario
+    trajectory: SineRamp | DrakeTrajectory
+    gains: ControlGains
+    designs: dict[str, GainDesign]
+    integrator: IntegratorSettings
+    q0: np.ndarray
+    v0: np.ndarray
+
+
+def _checked(check, *args, **kwargs):
+    try:
+        return check(*args, **kwargs)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
+
+
+def _number(name: str, value: float, *, positive: bool = False) -> float:
+    if not math.isfinite(value):
+        raise ScenarioError(f"{name} = {value}: must be finite (no NaN or infinity)")
+    if positive and value <= 0:
+        raise ScenarioError(f"{name} = {value}: must be > 0")
+    return float(value)
+
+
+def prepare(scenario: Scenario) -> PreparedScenario:
+    """Checks every value of ``scenario`` against its arm; builds its objects.
+
+    Loads the arm model (to learn n and p) but simulates nothing.
+    """
+    s = scenario
+    _number("duration", s.duration, positive=True)
+    _number("theta_hat0_scale", s.theta_hat0_scale)
+    if s.regressor not in REGRESSORS:
+        raise ScenarioError(
+            f"regressor = '{s.regressor}': choose one of {', '.join(REGRESSORS)}"
+        )
+    c = s.controller
+    if not c.designs:
+        raise ScenarioError("controller.designs is empty: list at least one design")
+    for name in c.designs:
+        if name not in GAIN_DESIGNS:
+            raise ScenarioError(
+                f"controller.designs.{name}: unknown design '{name}' (choose from "
+                f"{', '.join(GAIN_DESIGNS)})"
+            )
+    sim = s.simulator
+    _number("simulator.accuracy", sim.accuracy, positive=True)
+    _number("simulator.max_step_size", sim.max_step_size, positive=True)
+
+    plant = _checked(MakeArmPlant, DiagramBuilder(), s.arm)
+    n = plant.num_velocities()
+    regressor = _checked(MakeRegressor, plant, s.regressor)
+    p = regressor.num_parameters
+
+    def vector(name, value, size, **kw):
+        return _checked(check_vector, name, value, size, **kw)
+
+    trajectory = _make_trajectory(s.trajectory, n, vector)
+    q0 = vector("initial_state.q", s.initial_state.q, n, positive=False)
+    v0 = vector("initial_state.v", s.initial_state.v, n, positive=False)
+    Delta = vector("controller.Delta", c.Delta, n)
+    Gamma = vector("controller.Gamma", c.Gamma, p if len(c.Gamma) != 1 else 1)
+    gains = ControlGains(
+        vector("controller.alpha", c.alpha, n),
+        vector("controller.Kr", c.Kr, n),
+        np.broadcast_to(Gamma, (p,)).copy(),
+        vector("controller.kn", [c.kn], 1)[0],
+        vector("controller.rho1", c.rho1, 2, positive=False, nonnegative=True),
+        vector("controller.rho2", c.rho2, 2, positive=False, nonnegative=True),
+    )
+    designs = {
+        name: make_gain_design(
+            name, vector(f"controller.designs.{name}.k", d.k, n), Delta
+        )
+        for name, d in c.designs.items()
+    }
+    e0 = trajectory.Eval(0.0)[0] - q0
+    for i in range(n):
+        if abs(e0[i]) >= Delta[i]:
+            raise ScenarioError(
+                f"initial_state.q[{i}] = {q0[i]}: the initial error |e_{i + 1}(0)| = "
+                f"{abs(e0[i]):.6g} must be < controller.Delta[{i}] = {Delta[i]}"
+            )
+    integrator = IntegratorSettings(
+        scheme=sim.integrator,
+        accuracy=sim.accuracy,
+        max_step_size=sim.max_step_size,
+        error_control=sim.error_control,
+    )
+    return PreparedScenario(s, trajectory, gains, designs, integrator, q0, v0)
+
+
+def _make_trajectory(t: TrajectoryConfig, n: int, vector):
+    if t.kind == "sine_ramp":
+        amplitude = vector("trajectory.amplitude", t.amplitude, n, positive=False)
+        frequency = vector(
+            "trajectory.frequency",
+            t.frequency,
+            1 if len(t.frequency) == 1 else n,
+            positive=False,
+        )
+        _number("trajectory.ramp", t.ramp, positive=True)
+        return SineRamp(amplitude, frequency, t.ramp)
+    if t.kind == "piecewise_polynomial":
+        times = vector("trajectory.times", t.times, None, positive=False)
+        if times.size < 2 or np.any(np.diff(times) <= 0):
+            raise ScenarioError(
+                f"trajectory.times = {t.times}: needs two or more increasing times"
+            )
+        knots = np.array(
+            [
+                vector(f"trajectory.knots[{i}]", row, n, positive=False)
+                for i, row in enumerate(t.knots)
+            ]
+        )
+        if len(knots) != times.size:
+            raise ScenarioError(
+                f"trajectory.knots has {len(knots)} rows; trajectory.times has "
+                f"{times.size}"
+            )
+        return DrakeTrajectory(cubic_through_knots(times, knots))
+    raise ScenarioError(
+        f"trajectory.kind = '{t.kind}': choose one of {', '.join(TRAJECTORY_KINDS)}"
+    )
+
+
+# ---------------------------------------------------------------- running
+
+
+def build_loop(prepared: PreparedScenario, design: str, **kwargs) -> ClosedLoop:
+    """The closed loop of one design of a prepared scenario."""
+    s = prepared.scenario
+    return MakeClosedLoop(
+        s.arm,
+        prepared.trajectory,
+        prepared.designs[design],
+        prepared.gains,
+        regressor=s.regressor,
+        theta_hat0_scale=s.theta_hat0_scale,
+        **kwargs,
+    )
+
+
+def run_design(
+    prepared: PreparedScenario, design: str, duration: float | None = None
+) -> SimulationResult:
+    """Simulates one design of the scenario (``duration`` overrides the file's)."""
+    s = prepared.scenario
+    return Simulate(
+        build_loop(prepared, design),
+        s.duration if duration is None else duration,
+        prepared.q0,
+        prepared.v0,
+        prepared.integrator,
+    )

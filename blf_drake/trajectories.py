@@ -1,0 +1,138 @@
+"""Desired trajectories as Drake sources of qd, qd' and qd''.
+
+The controller needs qd'' as well as (qd, qd'): the desired regressor
+Yd = Y(qd, qd', qd'') is part of the torque. A desired trajectory here is any
+object with ``num_joints`` and ``Eval(t) -> (qd, qd', qd'')``; two kinds ship:
+
+- :class:`SineRamp`: qd_i(t) = a_i sin(w_i t)(1 − exp(−b t³)), with exact
+  derivatives (the classic test trajectory of this literature; the ramp
+  makes qd(0) = qd'(0) = qd''(0) = 0);
+- :class:`DrakeTrajectory`: any Drake ``Trajectory`` (e.g. a
+  ``PiecewisePolynomial``), differentiated by Drake.
+
+:class:`DesiredTrajectorySource` wraps either as a LeafSystem.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
+from pydrake.trajectories import PiecewisePolynomial, Trajectory
+
+
+class DesiredTrajectory(Protocol):
+    num_joints: int
+
+    def Eval(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+class SineRamp:
+    """qd_i(t) = a_i sin(w_i t) (1 − exp(−b t³)) and its two derivatives.
+
+    Parameters
+    ----------
+    amplitude : a_i in rad (or m for a prismatic joint), one per joint.
+    frequency : w_i in rad/s, one per joint or one for all.
+    ramp : b in 1/s³, > 0.
+    """
+
+    def __init__(self, amplitude, frequency, ramp: float):
+        self.amplitude = np.asarray(amplitude, dtype=float).copy()
+        self.num_joints = self.amplitude.size
+        self.frequency = np.broadcast_to(
+            np.asarray(frequency, dtype=float), self.amplitude.shape
+        ).copy()
+        self.ramp = float(ramp)
+
+    def Eval(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a, w, b = self.amplitude, self.frequency, self.ramp
+        s, c = np.sin(w * t), np.cos(w * t)
+        g = np.exp(-b * t**3)
+        h = 1.0 - g  # the ramp and its derivatives h', h''
+        h1 = 3.0 * b * t**2 * g
+        h2 = (6.0 * b * t - 9.0 * b**2 * t**4) * g
+        q = a * s * h
+        qd = a * (w * c * h + s * h1)
+        qdd = a * (-(w**2) * s * h + 2.0 * w * c * h1 + s * h2)
+        return q, qd, qdd
+
+
+class DrakeTrajectory:
+    """Adapts a Drake ``Trajectory`` with n rows and one column."""
+
+    def __init__(self, trajectory: Trajectory):
+        if trajectory.cols() != 1:
+            raise ValueError(
+                f"a desired trajectory must be a column vector, not "
+                f"{trajectory.rows()}x{trajectory.cols()}"
+            )
+        self.trajectory = trajectory
+        self.num_joints = trajectory.rows()
+        self._velocity = trajectory.MakeDerivative(1)
+        self._acceleration = trajectory.MakeDerivative(2)
+
+    def Eval(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return (
+            self.trajectory.value(t)[:, 0],
+            self._velocity.value(t)[:, 0],
+            self._acceleration.value(t)[:, 0],
+        )
+
+
+def cubic_through_knots(times, positions) -> PiecewisePolynomial:
+    """A C² cubic spline through knots with zero velocity at both ends.
+
+    ``positions`` is (num_knots, n). Drake's
+    ``CubicWithContinuousSecondDerivatives`` makes qd'' continuous, which the
+    desired regressor needs (a jump in qd'' is a jump in τ).
+    """
+    times = np.asarray(times, dtype=float)
+    positions = np.asarray(positions, dtype=float)
+    n = positions.shape[1]
+    return PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
+        times, positions.T, np.zeros(n), np.zeros(n)
+    )
+
+
+class DesiredTrajectorySource(LeafSystem):
+    """Outputs a desired trajectory for the controller.
+
+    .. pydrake_system::
+
+        name: DesiredTrajectorySource
+        output_ports:
+        - desired_state
+        - desired_acceleration
+
+    ``desired_state`` is (qd, qd'), ``desired_acceleration`` is qd''.
+    """
+
+    def __init__(self, trajectory: DesiredTrajectory):
+        super().__init__()
+        self._trajectory = trajectory
+        n = trajectory.num_joints
+        self.DeclareVectorOutputPort(
+            "desired_state",
+            BasicVector(2 * n),
+            self._CalcDesiredState,
+            prerequisites_of_calc={self.time_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "desired_acceleration",
+            BasicVector(n),
+            self._CalcDesiredAcceleration,
+            prerequisites_of_calc={self.time_ticket()},
+        )
+
+    @property
+    def trajectory(self) -> DesiredTrajectory:
+        return self._trajectory
+
+    def _CalcDesiredState(self, context: Context, output: BasicVector) -> None:
+        q, qd, _ = self._trajectory.Eval(context.get_time())
+        output.SetFromVector(np.concatenate([q, qd]))
+
+    def _CalcDesiredAcceleration(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._trajectory.Eval(context.get_time())[2])
