@@ -143,7 +143,7 @@ def Simulate(
         if monitor.crossing_message is not None:
             status, message = "barrier_crossed", monitor.crossing_message
         else:
-            status, message = "failed", str(error).strip().splitlines()[0]
+            status, message = "failed", _failure_message(loop, root, error)
     wall_time = time.perf_counter() - start
     if status == "ok" and monitor.first_violation_time is not None:
         status = "constraint_violated"
@@ -164,6 +164,21 @@ def Simulate(
         **_time_series(logs, plant.num_positions()),
     )
     return result
+
+
+def _failure_message(loop: ClosedLoop, root_context, error: Exception) -> str:
+    """Drake's reason, with where the error stood when the run stopped."""
+    controller = loop.controller
+    e = controller.GetOutputPort("tracking_error").Eval(
+        controller.GetMyContextFromRoot(root_context)
+    )
+    ratio = np.abs(e) / controller.design.Delta
+    i = int(np.nanargmax(ratio)) if np.any(np.isfinite(ratio)) else 0
+    reason = str(error).strip().splitlines()[0] if str(error).strip() else repr(error)
+    return (
+        f"stopped at t = {root_context.get_time():.6g} s with |e_{i + 1}|/Delta_{i + 1}"
+        f" = {ratio[i]:.6g}: {reason}"
+    )
 
 
 def _time_series(logs: dict, n: int) -> dict[str, np.ndarray | None]:

@@ -1,0 +1,95 @@
+"""The gain designs: gains, barrier terms and certified bounds."""
+
+import numpy as np
+import pytest
+
+from blf_drake.barriers import (
+    ConstantGain,
+    LogBarrier,
+    TanBarrier,
+    make_gain_design,
+)
+
+DELTA = np.array([0.1, 0.05, 0.2])
+K = np.array([0.5, 2.0, 1.0])
+DESIGNS = [LogBarrier, TanBarrier, ConstantGain]
+
+
+@pytest.mark.parametrize("design_class", DESIGNS)
+def test_potential_gradient_is_gain_times_error(design_class, rng):
+    """d(barrier term)/de_i = Ke_i(e) e_i: what puts eᵀ Ke ė into V̇."""
+    design = design_class(K, DELTA)
+    h = 1e-7
+    for _ in range(20):
+        e = rng.uniform(-0.95, 0.95, 3) * DELTA
+        gradient = np.array(
+            [
+                (design.potential(e + h * unit) - design.potential(e - h * unit))
+                / (2 * h)
+                for unit in np.eye(3)
+            ]
+        )
+        np.testing.assert_allclose(gradient, design.gain(e) * e, rtol=1e-5, atol=1e-9)
+
+
+def test_gains_at_hand_computed_points():
+    log = LogBarrier(K, DELTA)
+    np.testing.assert_allclose(log.gain(np.zeros(3)), K / DELTA**2)
+    np.testing.assert_allclose(log.gain(DELTA / 2), K / (0.75 * DELTA**2), rtol=1e-14)
+    # tan(π/8) = √2 − 1, so at |e| = Δ/2 the tan gain is k (4 − 2√2).
+    tan = TanBarrier(K, DELTA)
+    np.testing.assert_allclose(
+        tan.gain(DELTA / 2), K * (4 - 2 * np.sqrt(2)), rtol=1e-14
+    )
+    np.testing.assert_allclose(tan.gain(np.zeros(3)), K)
+    np.testing.assert_allclose(ConstantGain(K, DELTA).gain(DELTA / 2), K)
+
+
+def test_tan_with_unit_k_is_the_papers_second_design(rng):
+    e = rng.uniform(-0.9, 0.9, 3) * DELTA
+    paper = 1 + np.tan(np.pi / 2 * e**2 / DELTA**2) ** 2
+    np.testing.assert_allclose(TanBarrier(np.ones(3), DELTA).gain(e), paper)
+
+
+def test_barrier_terms_grow_without_bound_at_the_bound():
+    """At |e| = (1 − ε) Δ: log term ≥ (k/2) ln(1/(2ε)), tan term ≥ (kΔ²/π)(1/(πε) − 1)."""
+    log, tan = LogBarrier(K, DELTA), TanBarrier(K, DELTA)
+    k, D = K[0], DELTA[0]
+    previous = (0.0, 0.0)
+    for eps in (1e-2, 1e-4, 1e-6, 1e-8):
+        e = np.array([(1 - eps) * D, 0.0, 0.0])
+        terms = (log.potential(e), tan.potential(e))
+        assert terms[0] >= 0.5 * k * np.log(1 / (2 * eps))
+        assert terms[1] >= k * D**2 / np.pi * (1 / (np.pi * eps) - 1)
+        assert terms[0] > previous[0] and terms[1] > previous[1]
+        previous = terms
+
+
+@pytest.mark.parametrize("design_class", [LogBarrier, TanBarrier])
+@pytest.mark.parametrize("V0", [1e-3, 0.1, 3.0])
+def test_certified_bound_is_where_the_barrier_term_reaches_V0(design_class, V0):
+    """With all of V(0) in joint i's barrier term, |e_i| sits exactly at the bound."""
+    design = design_class(K, DELTA)
+    bound = design.certified_bound(V0)
+    assert np.all(bound < DELTA)
+    for i in range(3):
+        e = np.zeros(3)
+        e[i] = bound[i]
+        np.testing.assert_allclose(design.potential(e), V0, rtol=1e-10)
+
+
+def test_const_certifies_nothing():
+    assert ConstantGain(K, DELTA).certified_bound(1.0) is None
+    assert not ConstantGain(K, DELTA).constrains_error
+    assert LogBarrier(K, DELTA).constrains_error
+
+
+def test_bad_design_arguments():
+    with pytest.raises(ValueError, match="unknown design 'square'"):
+        make_gain_design("square", K, DELTA)
+    with pytest.raises(ValueError, match=r"k = \[0.5, -2.0, 1.0\] must be > 0"):
+        make_gain_design("log", K * [1, -1, 1], DELTA)
+    with pytest.raises(ValueError, match="Delta = .* must be > 0"):
+        make_gain_design("tan", K, DELTA * 0)
+    with pytest.raises(ValueError, match="must match the number of joints"):
+        make_gain_design("const", K[:2], DELTA)
