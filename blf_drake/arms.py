@@ -12,7 +12,6 @@ from pathlib import Path
 
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
 
 MODEL_SUFFIXES = (".urdf", ".sdf")
 
@@ -65,12 +64,14 @@ def check_arm(plant: MultibodyPlant, *, revolute_only: bool = False) -> None:
     revolute if ``revolute_only``) and driven by an actuator.
     """
     if not plant.is_finalized():
-        raise ValueError("the plant must be finalized")
+        raise ValueError(
+            "the arm needs a finalized MultibodyPlant: call plant.Finalize()"
+        )
     floating = [plant.get_body(i).name() for i in plant.GetFloatingBaseBodies()]
     if floating:
         raise ValueError(
-            f"the arm has a floating base (bodies {floating}); weld its base "
-            "link to the world"
+            f"floating base: body '{floating[0]}' is free; only fixed-base arms "
+            "are supported (weld the base link to the world)"
         )
     if plant.num_velocities() == 0:
         raise ValueError("the arm has no joints with degrees of freedom")
@@ -78,19 +79,18 @@ def check_arm(plant: MultibodyPlant, *, revolute_only: bool = False) -> None:
         plant.get_joint_actuator(i).joint().index()
         for i in plant.GetJointActuatorIndices()
     }
-    allowed = (RevoluteJoint,) if revolute_only else (RevoluteJoint, PrismaticJoint)
+    supported = ("revolute",) if revolute_only else ("revolute", "prismatic")
     for index in plant.GetJointIndices():
         joint = plant.get_joint(index)
         if joint.num_velocities() == 0:
             continue
-        if not isinstance(joint, allowed):
-            kinds = "revolute" if revolute_only else "revolute or prismatic"
+        if joint.type_name() not in supported:
             raise ValueError(
-                f"joint '{joint.name()}' is a {joint.type_name()} joint; "
-                f"only {kinds} joints are supported here"
+                f"joint '{joint.name()}' of type '{joint.type_name()}' is not "
+                f"supported: only {' and '.join(supported)} (and weld) joints"
             )
         if index not in actuated:
             raise ValueError(
-                f"joint '{joint.name()}' has no actuator (a URDF needs a "
-                "<transmission> per joint)"
+                f"joint '{joint.name()}' has no actuator: every joint must be "
+                "driven (add a URDF <transmission> or plant.AddJointActuator)"
             )

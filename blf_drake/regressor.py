@@ -5,14 +5,30 @@
 Each regressor has ``calc(q, v, vd) -> (n, p)``, ``parameters(plant_context)
 -> (p,)`` (the plant's own θ) and ``parameter_names``. The controller uses
 the desired regressor Yd = Y(qd, qd', qd'').
+
+``TwoLinkPaperRegressor`` is the paper's closed form for the two-link arm;
+``JointTorqueRegressor`` is exact for any fixed-base arm of revolute and
+prismatic joints, computed from the plant by automatic differentiation,
+with either the full inertial parameters or a base (identifiable) set.
 """
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
+from pydrake.autodiffutils import AutoDiffXd, ExtractGradient
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import (
+    BodyIndex,
+    ForceElementIndex,
+    MultibodyForces_,
+    SpatialInertia_,
+    UnitInertia_,
+)
 from pydrake.systems.framework import Context
 
+from blf_drake.arms import check_arm
 from blf_drake.dynamics import mass_matrix
 
 
@@ -27,7 +43,7 @@ class TwoLinkPaperRegressor:
              [0, a1 + a2, cos q2 a1 + sin q2 v1², 0, v2]].
     """
 
-    parameter_names = ["p1", "p2", "p3", "fd1", "fd2"]
+    parameter_names: ClassVar[list[str]] = ["p1", "p2", "p3", "fd1", "fd2"]
 
     def __init__(self, plant: MultibodyPlant):
         if plant.num_velocities() != 2:
@@ -69,3 +85,304 @@ class TwoLinkPaperRegressor:
         ]
         return np.array([p1, p2, p3, damping[0], damping[1]])
 
+
+# Each moving body B contributes θ_B = [m, m c, I_BBo_B] in this order, with
+# c = p_BoBcm_B and I_BBo_B its rotational inertia about the body origin Bo,
+# expressed in B: about Bo (not Bcm) the dynamics are linear in θ_B.
+_INERTIAL_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
+# Random states stacked to find the base parameters; the seed is fixed so that
+# the base set (and its names) is the same on every run.
+_BASE_SAMPLES = 300
+_BASE_SEED = 0
+# Singular values of the scaled W fall in two groups twelve orders apart:
+# rounding noise (1e-16 to 1e-14 of σ_max, more where scaling amplifies small
+# columns) and real ones (above 1e-2 of σ_max for the arms tested). √ε sits
+# in the middle of that gap, far from both.
+_RANK_RTOL = float(np.sqrt(np.finfo(float).eps))
+# β entries below this are rounding noise of dependencies that are exact.
+_BETA_ZERO = 1e-10
+
+
+class JointTorqueRegressor:
+    r"""The exact regressor of a fixed-base arm, computed from the plant.
+
+    The inverse dynamics with gravity and joint damping,
+
+        τ = M(q) vd + C(q, v) v + G(q) + Fd v = Y(q, v, vd) θ,
+
+    is linear in the full parameters θ: for every moving body B (every body
+    not welded to the world) θ_B = [m, m cx, m cy, m cz, Ixx, Iyy, Izz, Ixy,
+    Ixz, Iyz], with c = p_BoBcm_B and the rotational inertia I_BBo_B about
+    the body origin Bo, followed by one viscous damping coefficient per joint.
+    Y = ∂τ/∂θ is then exact at any θ: it is taken by AutoDiffXd through
+    Drake's own inverse dynamics, so no kinematics is re-derived here. The
+    damping columns are Y[i, d_i] = v_i.
+
+    With ``base=True`` the columns are reduced to a base (identifiable) set.
+    W = [Y(x_1); …; Y(x_K)] stacked over K random states has rank r; a
+    column-pivoted QR of W (columns scaled to unit norm) picks r
+    independent columns I, and the others satisfy Y_D = Y_I β at every
+    state, β = R11⁻¹ R12. Hence
+
+        Y θ = Y_I θ_b,   θ_b = θ_I + β θ_D,
+
+    and ``calc`` returns Y_I (n × r), ``parameters`` returns θ_b.
+
+    Attributes
+    ----------
+    rank_tolerance, singular_values
+        For ``base=True``: the singular values σ of W with its columns
+        scaled to unit norm, and the threshold √ε · σ_max below which they
+        count as zero (r = #{σ > threshold}). ``None`` for the full regressor.
+
+    Raises
+    ------
+    ValueError
+        If the plant is not finalized, has a floating base, a joint with
+        dofs that is neither revolute nor prismatic, a joint without an
+        actuator, reflected (rotor) inertia, or a force element besides
+        gravity: the model Y θ would not cover those terms.
+
+    Notes
+    -----
+    Any time step is accepted: inverse dynamics is the continuous model
+    whatever the plant's discretization. Kinematics (joint frames) and
+    gravity are those of the plant when the regressor is built.
+    """
+
+    def __init__(self, plant: MultibodyPlant, base: bool = False):
+        _check_supported(plant)
+        self._plant = plant
+        world_weld = {b.index() for b in plant.GetBodiesWeldedTo(plant.world_body())}
+        self._bodies = [
+            plant.get_body(BodyIndex(i))
+            for i in range(plant.num_bodies())
+            if BodyIndex(i) not in world_weld
+        ]
+        self._joints = [
+            plant.get_joint(j)
+            for j in plant.GetJointIndices()
+            if plant.get_joint(j).num_velocities() > 0
+        ]
+        self._damped_velocities = [joint.velocity_start() for joint in self._joints]
+        full_names = [
+            f"{body_name}.{name}"
+            for body_name in _readable_names(plant, self._bodies)
+            for name in _INERTIAL_NAMES
+        ] + [f"{name}.damping" for name in _readable_names(plant, self._joints)]
+
+        self._plant_ad = plant.ToAutoDiffXd()
+        self._context_ad = self._plant_ad.CreateDefaultContext()
+        self._forces_ad = MultibodyForces_[AutoDiffXd](self._plant_ad)
+        self._seed_inertial_parameters()
+
+        p = len(full_names)
+        self.rank_tolerance: float | None = None
+        self.singular_values: np.ndarray | None = None
+        if base:
+            self._columns, self._theta_map = self._find_base_parameters(p)
+            self.parameter_names = [
+                _combination_name(i, row, full_names)
+                for i, row in zip(self._columns, self._theta_map, strict=True)
+            ]
+        else:
+            self._columns = np.arange(p)
+            self._theta_map = np.eye(p)
+            self.parameter_names = full_names
+
+    @property
+    def num_parameters(self) -> int:
+        return len(self._columns)
+
+    def calc(self, q: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
+        """Returns Y(q, v, vd), shape (n, num_parameters)."""
+        return self._calc_full(q, v, vd)[:, self._columns]
+
+    def parameters(self, plant_context: Context) -> np.ndarray:
+        """Returns the plant's θ (or θ_b = θ_I + β θ_D) read from ``plant_context``."""
+        plant = self._plant
+        plant.ValidateContext(plant_context)
+        _check_no_reflected_inertia(plant, plant_context)
+        theta = []
+        for body in self._bodies:
+            M_BBo_B = body.CalcSpatialInertiaInBodyFrame(plant_context)
+            I_BBo_B = M_BBo_B.CalcRotationalInertia()
+            m = M_BBo_B.get_mass()
+            theta += [m, *(m * M_BBo_B.get_com())]
+            theta += [*I_BBo_B.get_moments(), *I_BBo_B.get_products()]
+        theta += [joint.GetDampingVector(plant_context)[0] for joint in self._joints]
+        return self._theta_map @ np.array(theta)
+
+    def _seed_inertial_parameters(self) -> None:
+        """Makes every moving body's inertia in the AutoDiff context a seed.
+
+        Inverse dynamics is linear in θ, so its gradient is Y at any value of
+        θ: the nominal point m = 1, m c = 0, I_BBo_B = 1 keeps m away from
+        zero (SpatialInertia stores c = h/m and I/m). Damping is zeroed here
+        and its columns added in closed form.
+        """
+        num_inertial = 10 * len(self._bodies)
+        nominal = (1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0)
+        for k, body in enumerate(self._bodies):
+            theta_B = []
+            for i, value in enumerate(nominal):
+                derivatives = np.zeros(num_inertial)
+                derivatives[10 * k + i] = 1.0
+                theta_B.append(AutoDiffXd(value, derivatives))
+            m, h, I_BBo_B = theta_B[0], theta_B[1:4], theta_B[4:]
+            M_BBo_B = SpatialInertia_[AutoDiffXd](
+                m,
+                np.array([h_i / m for h_i in h]),
+                UnitInertia_[AutoDiffXd](*[I_ij / m for I_ij in I_BBo_B]),
+                skip_validity_check=True,
+            )
+            self._plant_ad.get_body(body.index()).SetSpatialInertiaInBodyFrame(
+                self._context_ad, M_BBo_B
+            )
+        for joint in self._joints:
+            self._plant_ad.get_joint(joint.index()).SetDampingVector(
+                self._context_ad, np.zeros(joint.num_velocities())
+            )
+
+    def _calc_full(self, q: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
+        plant_ad, context_ad = self._plant_ad, self._context_ad
+        plant_ad.SetPositions(context_ad, q)
+        plant_ad.SetVelocities(context_ad, v)
+        plant_ad.CalcForceElementsContribution(context_ad, self._forces_ad)
+        tau = plant_ad.CalcInverseDynamics(context_ad, vd, self._forces_ad)
+        Y_damping = np.zeros((len(v), len(self._joints)))
+        Y_damping[self._damped_velocities, np.arange(len(self._joints))] = np.take(
+            v, self._damped_velocities
+        )
+        return np.hstack([ExtractGradient(tau), Y_damping])
+
+    def _find_base_parameters(self, p: int) -> tuple[np.ndarray, np.ndarray]:
+        """Returns the independent columns I and the map θ ↦ θ_b = θ_I + β θ_D."""
+        plant = self._plant
+        rng = np.random.default_rng(_BASE_SEED)
+        # Joint limits where there are any, one turn otherwise.
+        lower = np.maximum(plant.GetPositionLowerLimits(), -np.pi)
+        upper = np.minimum(plant.GetPositionUpperLimits(), np.pi)
+        n = plant.num_velocities()
+        W = np.vstack(
+            [
+                self._calc_full(
+                    rng.uniform(lower, upper),
+                    rng.standard_normal(n),
+                    rng.standard_normal(n),
+                )
+                for _ in range(max(_BASE_SAMPLES, p))
+            ]
+        )
+        # Unit columns make the rank decision independent of units (kg, kg m,
+        # kg m², N m s). A column below the tolerance is structurally zero (the
+        # iiwa's link_2.mcz: a first moment along an axis through a fixed
+        # point): scaled up, its rounding noise would count as an independent
+        # direction, so it is zeroed instead.
+        scale = np.linalg.norm(W, axis=0)
+        zero = scale <= _RANK_RTOL * scale.max()
+        scale[zero] = 1.0
+        W_scaled = W / scale
+        W_scaled[:, zero] = 0.0
+        self.singular_values = np.linalg.svd(W_scaled, compute_uv=False)
+        self.rank_tolerance = float(_RANK_RTOL * self.singular_values[0])
+        r = int(np.sum(self.singular_values > self.rank_tolerance))
+        # QR of the tall W first: the pivoted QR then runs on a p × p matrix
+        # with the same column norms and inner products.
+        R, order = _pivoted_qr(np.linalg.qr(W_scaled, mode="r"))
+        beta_scaled = np.linalg.solve(R[:r, :r], R[:r, r:])
+        independent, dependent = order[:r], order[r:]
+        beta = beta_scaled / scale[independent][:, None] * scale[dependent]
+        beta[np.abs(beta) < _BETA_ZERO] = 0.0
+        residual = np.linalg.norm(W[:, dependent] - W[:, independent] @ beta)
+        if residual > 1e-8 * np.linalg.norm(W):
+            raise RuntimeError(
+                f"base parameters: rank {r} leaves a residual {residual:.3g}; "
+                "the rank tolerance does not separate the singular values"
+            )
+        # Base parameters in the order of the full ones, which reads best.
+        rows = np.argsort(independent)
+        theta_map = np.zeros((r, p))
+        theta_map[np.arange(r), independent[rows]] = 1.0
+        theta_map[:, dependent] = beta[rows]
+        return independent[rows], theta_map
+
+
+def _pivoted_qr(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Householder QR with column pivoting, A[:, order] = Q R.
+
+    At step k the remaining column of largest norm (after projecting out the
+    first k) is moved to k, so |R_00| ≥ |R_11| ≥ …: a greedy pick of
+    well-conditioned independent columns (numpy has no pivoted QR).
+    """
+    R = np.array(A, dtype=float)
+    rows, cols = R.shape
+    order = np.arange(cols)
+    for k in range(min(rows, cols)):
+        j = k + int(np.argmax(np.linalg.norm(R[k:, k:], axis=0)))
+        R[:, [k, j]] = R[:, [j, k]]
+        order[[k, j]] = order[[j, k]]
+        x = R[k:, k]
+        norm_x = np.linalg.norm(x)
+        if norm_x == 0.0:
+            break
+        u = x.copy()
+        u[0] += np.copysign(norm_x, x[0])
+        u /= np.linalg.norm(u)
+        R[k:, k:] -= 2.0 * np.outer(u, u @ R[k:, k:])
+    return np.triu(R), order
+
+
+def _combination_name(column: int, theta_map_row: np.ndarray, names: list[str]) -> str:
+    """Returns e.g. ``link_2.Izz + 0.484*link_2.mcx``, θ_b = θ_I + Σ β θ_D."""
+    terms = [names[column]]
+    for j in np.flatnonzero(theta_map_row):
+        if j == column:
+            continue
+        coefficient = theta_map_row[j]
+        sign = "-" if coefficient < 0 else "+"
+        magnitude = abs(coefficient)
+        factor = "" if np.isclose(magnitude, 1.0, rtol=1e-12) else f"{magnitude:.6g}*"
+        terms.append(f"{sign} {factor}{names[j]}")
+    return " ".join(terms)
+
+
+def _readable_names(plant: MultibodyPlant, elements: list) -> list[str]:
+    """Body or joint names, all scoped by model instance if any repeats."""
+    names = [element.name() for element in elements]
+    if len(set(names)) == len(names):
+        return names
+    return [
+        f"{plant.GetModelInstanceName(element.model_instance())}::{element.name()}"
+        for element in elements
+    ]
+
+
+def _check_supported(plant: MultibodyPlant) -> None:
+    """Raises ValueError for a plant whose inverse dynamics Y θ cannot cover."""
+    check_arm(plant)
+    # Index 0 is the plant's own gravity field, linear in the masses; any other
+    # force element (a spring, a bushing) adds torque that no column holds.
+    others = [
+        type(plant.get_force_element(ForceElementIndex(i))).__name__
+        for i in range(1, plant.num_force_elements())
+    ]
+    if others:
+        raise ValueError(
+            f"force element {', '.join(others)} is not supported: only gravity "
+            "and joint damping enter Y θ"
+        )
+    _check_no_reflected_inertia(plant, plant.CreateDefaultContext())
+
+
+def _check_no_reflected_inertia(plant: MultibodyPlant, plant_context: Context) -> None:
+    """Drake adds rotor_inertia · gear_ratio² · vd to τ; there is no column for it."""
+    for a in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(a)
+        reflected = actuator.calc_reflected_inertia(plant_context)
+        if reflected != 0.0:
+            raise ValueError(
+                f"actuator '{actuator.name()}' of joint '{actuator.joint().name()}' "
+                f"has reflected inertia {reflected:g}: the regressor has no "
+                "column for it (set its rotor inertia to zero)"
+            )

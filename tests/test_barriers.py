@@ -52,7 +52,8 @@ def test_tan_with_unit_k_is_the_papers_second_design(rng):
 
 
 def test_barrier_terms_grow_without_bound_at_the_bound():
-    """At |e| = (1 − ε) Δ: log term ≥ (k/2) ln(1/(2ε)), tan term ≥ (kΔ²/π)(1/(πε) − 1)."""
+    """At |e| = (1 − ε) Δ the log term is ≥ (k/2) ln(1/(2ε)) and the tan term
+    ≥ (kΔ²/π)(1/(πε) − 1): both grow without bound as ε → 0."""
     log, tan = LogBarrier(K, DELTA), TanBarrier(K, DELTA)
     k, D = K[0], DELTA[0]
     previous = (0.0, 0.0)
@@ -89,7 +90,7 @@ def test_bad_design_arguments():
         make_gain_design("square", K, DELTA)
     with pytest.raises(ValueError, match=r"k = \[0.5, -2.0, 1.0\] must be > 0"):
         make_gain_design("log", K * [1, -1, 1], DELTA)
-    with pytest.raises(ValueError, match="Delta = .* must be > 0"):
+    with pytest.raises(ValueError, match=r"Delta = .* must be > 0"):
         make_gain_design("tan", K, DELTA * 0)
     with pytest.raises(ValueError, match="must match the number of joints"):
         make_gain_design("const", K[:2], DELTA)

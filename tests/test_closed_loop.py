@@ -4,8 +4,13 @@ import numpy as np
 import pytest
 
 from blf_drake.analysis import design_report
-from blf_drake.scenario import find_scenario, load_scenario, parse_scenario, prepare
-from blf_drake.scenario import run_design
+from blf_drake.scenario import (
+    find_scenario,
+    load_scenario,
+    parse_scenario,
+    prepare,
+    run_design,
+)
 
 DESIGNS = ("log", "tan", "const")
 
@@ -108,7 +113,10 @@ def test_report_agrees_with_the_run(paper, design):
 def test_fixed_step_integrator_crossing_the_barrier_is_stopped():
     """RK2 at 1 kHz with a 2 rad/s initial velocity error steps across Δ."""
     text = find_scenario("paper").read_text().replace("v: [0.0, 0.0]", "v: [2.0, 0.0]")
-    text += "simulator: {integrator: runge_kutta2, max_step_size: 0.001, error_control: false}\n"
+    text += (
+        "simulator: {integrator: runge_kutta2, max_step_size: 0.001,"
+        " error_control: false}\n"
+    )
     prepared = prepare(parse_scenario(text))
     result = run_design(prepared, "tan", duration=1.0)
     assert result.status == "barrier_crossed"

@@ -12,7 +12,8 @@ DELTA = np.array([0.1, 0.1])
 THETA = np.array([3.473, 0.196, 0.242, 5.3, 1.1])
 
 
-def make_controller(plant, design, rho1=(6.0, 0.0), theta_hat0=np.ones(5)):
+def make_controller(plant, design, rho1=(6.0, 0.0), theta_hat0=None):
+    theta_hat0 = np.ones(5) if theta_hat0 is None else theta_hat0
     gains = ControlGains(
         alpha=[2.0, 2.0],
         Kr=[1.0, 1.0],
@@ -120,7 +121,7 @@ def test_initial_estimate_is_the_state(two_link_plant):
 
 
 def test_sizes_are_checked(two_link_plant):
-    with pytest.raises(ValueError, match="Gamma = .*must have 5 entries"):
+    with pytest.raises(ValueError, match=r"Gamma = .*must have 5 entries"):
         ConstrainedAdaptiveController(
             two_link_plant,
             TwoLinkPaperRegressor(two_link_plant),
@@ -128,5 +129,5 @@ def test_sizes_are_checked(two_link_plant):
             ControlGains([2, 2], [1, 1], [1, 1], 0.25, (1, 0), (1, 0)),
             np.zeros(5),
         )
-    with pytest.raises(ValueError, match="Kr = .*every entry must be > 0"):
+    with pytest.raises(ValueError, match=r"Kr = .*every entry must be > 0"):
         ControlGains([2, 2], [1, -1], [1] * 5, 0.25, (1, 0), (1, 0))

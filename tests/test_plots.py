@@ -1,0 +1,197 @@
+"""The figures show the logged data: lines equal the results, bounds sit at ±Δ,
+the gain curves equal the designs, and the V̇ bound is −β‖x‖² of eq. (Vldot5)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+
+from blf_drake import plots
+from blf_drake.scenario import build_loop, load_scenario, prepare, run_design
+
+DURATION = 1.0
+
+
+@pytest.fixture(scope="module")
+def paper():
+    prepared = prepare(load_scenario("paper"))
+    results = {
+        name: run_design(prepared, name, duration=DURATION) for name in prepared.designs
+    }
+    return prepared, results
+
+
+def _visible_axes(fig):
+    return [ax for ax in fig.axes if ax.get_visible()]
+
+
+def _data_lines(ax):
+    """The time-series lines of an axes (not the axhline bounds)."""
+    return [line for line in ax.get_lines() if line.get_linestyle() == "-"]
+
+
+def _stopped_early(result, fraction=0.5):
+    """The same run as if it had stopped part-way, logged without analysis."""
+    end = int(len(result.t) * fraction)
+    series = {k: getattr(result, k)[:end] for k in ("t", "q", "v", "qd", "qd_dot")}
+    series.update(tau=result.tau[:end], theta_hat=result.theta_hat[:end])
+    return dataclasses.replace(
+        result,
+        status="barrier_crossed",
+        e=None,
+        r=None,
+        Ke=None,
+        V=None,
+        Vdot=None,
+        **series,
+    )
+
+
+def test_write_scenario_figures_writes_every_png(paper, tmp_path):
+    prepared, results = paper
+    folder = tmp_path / "figures"
+    paths = plots.write_scenario_figures(prepared, results, folder)
+    expected = {"tracking_error", "torques", "gain_designs", "certified_bounds"}
+    for name in prepared.designs:
+        expected |= {f"parameters_{name}", f"lyapunov_{name}"}
+    assert {path.stem for path in paths} == expected
+    assert sorted(folder.iterdir()) == sorted(paths)
+    for path in paths:
+        image = imread(path)
+        assert image.ndim == 3 and image.shape[2] in (3, 4), path.name
+        assert image.shape[0] > 300 and image.shape[1] > 500, path.name
+        rgb = np.round(image[..., :3] * 255).astype(np.uint32)
+        colors = np.unique(rgb[..., 0] << 16 | rgb[..., 1] << 8 | rgb[..., 2])
+        assert colors.size > 20, f"{path.name} looks blank"
+
+
+def test_tracking_error_lines_are_the_logged_errors(paper):
+    prepared, results = paper
+    Delta = prepared.designs["log"].Delta
+    fig = plots.plot_tracking_errors(results, Delta, "paper")
+    axes = _visible_axes(fig)
+    assert len(axes) == len(Delta)
+    assert "paper" in fig.get_suptitle()
+    for i, ax in enumerate(axes):
+        lines = _data_lines(ax)
+        assert [line.get_label() for line in lines] == list(results)
+        for line, result in zip(lines, results.values(), strict=True):
+            np.testing.assert_allclose(line.get_xdata(), result.t)
+            np.testing.assert_allclose(line.get_ydata(), result.e[:, i])
+        bounds = [line for line in ax.get_lines() if line.get_linestyle() == "--"]
+        levels = sorted(float(line.get_ydata()[0]) for line in bounds)
+        np.testing.assert_allclose(levels, [-Delta[i], Delta[i]])
+        assert ax.get_ylabel() == f"e_{i + 1} [rad]"
+
+
+def test_a_run_that_stopped_early_without_analysis_is_plotted(paper, tmp_path):
+    prepared, results = paper
+    short = {name: _stopped_early(r) for name, r in results.items()}
+    fig = plots.plot_tracking_errors(short, prepared.designs["log"].Delta, "paper")
+    for i, ax in enumerate(_visible_axes(fig)):
+        for line, result in zip(_data_lines(ax), short.values(), strict=True):
+            np.testing.assert_allclose(line.get_ydata(), (result.qd - result.q)[:, i])
+            assert len(line.get_xdata()) == len(results["log"].t) // 2
+    assert _data_lines(fig.axes[0])[0].get_label() == "log (barrier_crossed)"
+    paths = plots.write_scenario_figures(prepared, short, tmp_path)
+    assert not [path for path in paths if path.stem.startswith("lyapunov")]
+    with pytest.raises(ValueError, match="logged no e, r, Ke, V, Vdot"):
+        plots.plot_lyapunov(short["log"], prepared.gains, "paper")
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_gain_design_curves_are_the_designs_gains(paper, joint):
+    prepared, _ = paper
+    fig = plots.plot_gain_designs(prepared.designs, joint=joint)
+    ax_K, ax_U = fig.axes
+    assert ax_K.get_yscale() == "log"
+    lines = ax_K.get_lines()
+    assert len(lines) == len(prepared.designs)
+    for line, (name, design) in zip(lines, prepared.designs.items(), strict=True):
+        assert line.get_label().startswith(f"{name}, k = ")
+        s = np.asarray(line.get_xdata())
+        assert s.min() > -1.0 and s.max() < 1.0
+        for index in (0, 57, s.size // 2, s.size - 1):
+            e = np.zeros(design.k.size)
+            e[joint] = s[index] * design.Delta[joint]
+            np.testing.assert_allclose(
+                line.get_ydata()[index], design.gain(e)[joint], rtol=1e-12
+            )
+    # The barrier term is 0 at e = 0 and grows with |e|.
+    for line in ax_U.get_lines():
+        y = np.asarray(line.get_ydata())
+        np.testing.assert_allclose(y[y.size // 2], 0.0, atol=1e-15)
+        assert np.all(np.diff(y[y.size // 2 :]) > 0)
+
+
+@pytest.mark.parametrize("design", ["log", "tan", "const"])
+def test_lyapunov_rate_bound_is_minus_beta_x_squared(paper, design):
+    prepared, results = paper
+    result, gains = results[design], prepared.gains
+    fig = plots.plot_lyapunov(result, gains, "paper")
+    ax_V, ax_Vdot = fig.axes
+    np.testing.assert_allclose(ax_V.get_lines()[0].get_ydata(), result.V)
+    measured, bound_line = ax_Vdot.get_lines()
+    np.testing.assert_allclose(measured.get_ydata(), result.Vdot)
+    bound = np.asarray(bound_line.get_ydata())
+    # eq. (beta1), per sample; eq. (Vldot5) with ‖x‖² = ‖r‖² + ‖e‖².
+    beta = np.minimum(
+        gains.Kr.min(), (result.Ke * gains.alpha).min(axis=1) - 1 / (4 * gains.kn)
+    )
+    x_squared = (result.r**2).sum(axis=1) + (result.e**2).sum(axis=1)
+    np.testing.assert_allclose(bound, -beta * x_squared, rtol=1e-12)
+    assert np.all(bound <= 0.0)
+    np.testing.assert_allclose(bound_line.get_xdata(), result.t)
+
+
+def test_parameter_estimates_against_the_controllers_theta(paper):
+    prepared, results = paper
+    theta, names = plots.true_parameters(prepared)
+    np.testing.assert_allclose(theta, build_loop(prepared, "log").controller.theta)
+    result = results["tan"]
+    fig = plots.plot_parameter_estimates(result, theta, names, "paper")
+    axes = _visible_axes(fig)
+    assert len(axes) == len(names) == result.theta_hat.shape[1]
+    for j, ax in enumerate(axes):
+        estimate, true = ax.get_lines()
+        np.testing.assert_allclose(estimate.get_ydata(), result.theta_hat[:, j])
+        np.testing.assert_allclose(true.get_ydata(), [theta[j], theta[j]])
+        assert names[j] in estimate.get_label()
+
+
+def test_many_parameters_get_a_grid_of_small_axes(paper):
+    _, results = paper
+    result = results["log"]
+    p = 50
+    theta_hat = np.outer(result.t, np.arange(p))
+    many = dataclasses.replace(result, theta_hat=theta_hat)
+    names = [f"theta{j}" for j in range(p)]
+    fig = plots.plot_parameter_estimates(many, np.arange(p), names, "arm")
+    axes = _visible_axes(fig)
+    assert len(axes) == p
+    assert [ax.get_title() for ax in axes] == names
+    with pytest.raises(ValueError, match="do not match"):
+        plots.plot_parameter_estimates(many, np.arange(p), names[:-1], "arm")
+
+
+def test_certified_bound_bars(paper):
+    prepared, results = paper
+    fig = plots.plot_certified_bounds(results, prepared.designs, "paper")
+    (ax,) = fig.axes
+    filled = [bar for bar in ax.patches if bar.get_fill()]
+    hollow = [bar for bar in ax.patches if not bar.get_fill()]
+    n = len(prepared.q0)
+    simulated, certified = [], []
+    for name, result in results.items():
+        design = prepared.designs[name]
+        simulated += list(np.abs(result.e).max(axis=0) / design.Delta)
+        bound = design.certified_bound(result.V_initial)
+        if bound is not None:
+            certified += list(bound / design.Delta)
+    np.testing.assert_allclose([bar.get_height() for bar in filled], simulated)
+    np.testing.assert_allclose([bar.get_height() for bar in hollow], certified)
+    assert len(filled) == n * len(results)
+    assert len(hollow) == n * (len(results) - 1)  # const certifies nothing
