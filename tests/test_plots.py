@@ -195,3 +195,22 @@ def test_certified_bound_bars(paper):
     np.testing.assert_allclose([bar.get_height() for bar in hollow], certified)
     assert len(filled) == n * len(results)
     assert len(hollow) == n * (len(results) - 1)  # const certifies nothing
+
+
+def test_an_error_near_its_bound_gets_a_zoomed_inset(paper):
+    prepared, results = paper
+    Delta = prepared.designs["log"].Delta
+    # Scaled so that joint 1 peaks at 0.95 Δ_1 (and joint 2 stays far inside).
+    scale = 0.95 * Delta[0] / np.abs(results["log"].e[:, 0]).max()
+    near = {k: dataclasses.replace(r, e=r.e * scale) for k, r in results.items()}
+    fig = plots.plot_tracking_errors(near, Delta, "paper")
+    ax_1, ax_2 = _visible_axes(fig)
+    assert not ax_2.child_axes
+    (inset,) = ax_1.child_axes
+    *zoomed, bound = inset.get_lines()
+    for zoom, line in zip(zoomed, _data_lines(ax_1), strict=True):
+        np.testing.assert_allclose(zoom.get_ydata(), line.get_ydata())
+    np.testing.assert_allclose(np.abs(bound.get_ydata()), Delta[0])
+    low, high = sorted(np.abs(inset.get_ylim()))
+    peak = max(np.abs(r.e[:, 0]).max() for r in near.values())
+    assert low <= 0.8 * Delta[0] + 1e-12 and high >= max(peak, Delta[0])
