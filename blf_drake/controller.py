@@ -12,6 +12,7 @@ own. They are computed only when their ports are evaluated and never enter τ.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -81,6 +82,9 @@ class ConstrainedAdaptiveController(LeafSystem):
     design : the tracking-error gain design Ke(e).
     gains : α, Kr, Γ, kn, ρ1, ρ2.
     theta_hat0 : θ̂(0), p entries.
+    desired_regressor : optional t ↦ Yd(t) for a desired trajectory known in
+        advance (Yd depends on time only), e.g. a table precomputed along
+        it; by default Yd is computed online from the desired input ports.
     theta : the true θ for the analysis ports; by default read from the
         plant through ``regressor.parameters``.
     """
@@ -93,6 +97,7 @@ class ConstrainedAdaptiveController(LeafSystem):
         gains: ControlGains,
         theta_hat0: np.ndarray,
         theta: np.ndarray | None = None,
+        desired_regressor: Callable[[float], np.ndarray] | None = None,
     ):
         super().__init__()
         n = plant.num_velocities()
@@ -126,10 +131,13 @@ class ConstrainedAdaptiveController(LeafSystem):
         self.DeclareContinuousState(BasicVector(theta_hat0))
 
         desired = {self._desired_state.ticket(), self._desired_acceleration.ticket()}
+        self._desired_regressor = desired_regressor
         self._Yd_cache = self.DeclareCacheEntry(
             "desired regressor Yd",
             self._MakeValueProducer(self._CalcDesiredRegressor),
-            prerequisites_of_calc=desired,
+            prerequisites_of_calc=(
+                desired if desired_regressor is None else {self.time_ticket()}
+            ),
         )
         self._signals_cache = self.DeclareCacheEntry(
             "control signals",
@@ -205,6 +213,9 @@ class ConstrainedAdaptiveController(LeafSystem):
 
     # Calculations.
     def _CalcDesiredRegressor(self, context: Context, value: AbstractValue) -> None:
+        if self._desired_regressor is not None:
+            value.set_value(self._desired_regressor(context.get_time()))
+            return
         n = self._n
         xd = self._desired_state.Eval(context)
         qdd = self._desired_acceleration.Eval(context)

@@ -10,8 +10,10 @@ period (1 ms by default), fine enough for the metrics.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import MatrixGain, VectorLogSink
@@ -126,11 +128,15 @@ def MakeClosedLoop(
     theta_hat0_scale: float = 0.0,
     log_period: float | None = 1e-3,
     log_analysis: bool = True,
+    desired_regressor: Callable[[float], np.ndarray] | None = None,
+    meshcat: Meshcat | None = None,
 ) -> ClosedLoop:
     """Builds the closed loop of the arm under the paper's controller.
 
     θ̂(0) is ``theta_hat0`` if given, else ``theta_hat0_scale`` times the
-    arm's true θ. ``log_period=None`` adds no loggers.
+    arm's true θ. ``log_period=None`` adds no loggers. ``desired_regressor``
+    (t ↦ Yd(t)) replaces the online Yd; see the controller. With ``meshcat``
+    the arm's visual shapes are drawn there as it moves.
     """
     builder = DiagramBuilder()
     plant = MakeArmPlant(builder, arm)
@@ -142,7 +148,16 @@ def MakeClosedLoop(
     Y = MakeRegressor(plant, regressor)
     if theta_hat0 is None:
         theta_hat0 = theta_hat0_scale * Y.parameters(plant.CreateDefaultContext())
-    controller = ConstrainedAdaptiveController(plant, Y, design, gains, theta_hat0)
+    controller = ConstrainedAdaptiveController(
+        plant, Y, design, gains, theta_hat0, desired_regressor=desired_regressor
+    )
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(
+            builder,
+            builder.GetSubsystemByName("scene_graph"),
+            meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration),
+        )
     return ConnectClosedLoop(
         builder,
         plant,

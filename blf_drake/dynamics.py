@@ -61,3 +61,30 @@ def mass_matrix(plant: MultibodyPlant, context: Context, q: np.ndarray) -> np.nd
     """Returns M(q); ``context`` is overwritten."""
     plant.SetPositions(context, q)
     return plant.CalcMassMatrix(context)
+
+
+def uncertain_dynamics(
+    plant: MultibodyPlant,
+    context: Context,
+    q: np.ndarray,
+    v: np.ndarray,
+    qd: np.ndarray,
+    qd_dot: np.ndarray,
+    qd_ddot: np.ndarray,
+    alpha: np.ndarray,
+) -> np.ndarray:
+    """χ of the paper's eq. (chi), from the true model.
+
+    χ = M(q)(qd'' + α ė) + C(q, q̇)(qd' + α e) + G(q) + Fd q̇ − Yd θ.
+    With ID(q, v, a) = M a + C v + G + Fd v, r = ė + α e and Yd θ the
+    inverse dynamics along the desired trajectory, this is
+    χ = ID(q, v, qd'' + α ė) + C(q, v) r − ID(qd, qd', qd'').
+    ``context`` is overwritten.
+    """
+    e, e_dot = qd - q, qd_dot - v
+    r = e_dot + alpha * e
+    return (
+        inverse_dynamics(plant, context, q, v, qd_ddot + alpha * e_dot)
+        + coriolis_bilinear(plant, context, q, v, r)
+        - inverse_dynamics(plant, context, qd, qd_dot, qd_ddot)
+    )

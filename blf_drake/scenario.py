@@ -22,6 +22,7 @@ from pydrake.common.yaml import yaml_load_data, yaml_load_typed
 from pydrake.systems.framework import DiagramBuilder
 
 from blf_drake.barriers import GAIN_DESIGNS, GainDesign, make_gain_design
+from blf_drake.bounds import RhoEstimate, estimate_rho
 from blf_drake.control_law import ControlGains, check_vector
 from blf_drake.diagram import ClosedLoop, MakeArmPlant, MakeClosedLoop, MakeRegressor
 from blf_drake.simulation import IntegratorSettings, Simulate, SimulationResult
@@ -73,6 +74,11 @@ class ControllerConfig:
     rho1: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0])
     rho2: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0])
     designs: dict[str, DesignConfig] = dataclasses.field(default_factory=dict)
+    #: 'auto': estimate constant ρ1, ρ2 from the model (rho1, rho2 ignored)
+    #: over |e_i| < Δ_i and ‖r‖ ≤ rho_r_max, scaled by rho_margin.
+    rho: str = ""
+    rho_r_max: float = 1.0
+    rho_margin: float = 1.5
 
 
 @dataclasses.dataclass
@@ -208,8 +214,13 @@ def _check_value(kind, value, where: str) -> None:
         for i, item in enumerate(value):
             _check_value(item_kind, item, f"{where}[{i}]")
     elif kind is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if isinstance(value, bool) or not isinstance(value, int | float | str):
             raise ScenarioError(f"{where} = {value!r}: must be a number")
+        if isinstance(value, str):  # YAML 1.1 reads 1e-4 (no dot) as a string
+            try:
+                float(value)
+            except ValueError:
+                raise ScenarioError(f"{where} = {value!r}: must be a number") from None
     elif kind is bool:
         if not isinstance(value, bool):
             raise ScenarioError(f"{where} = {value!r}: must be true or false")
@@ -231,6 +242,8 @@ class PreparedScenario:
     integrator: IntegratorSettings
     q0: np.ndarray
     v0: np.ndarray
+    #: How ρ1, ρ2 were estimated, for ``rho: auto``.
+    rho_estimate: RhoEstimate | None = None
 
 
 def _checked(check, *args, **kwargs):
@@ -286,13 +299,41 @@ def prepare(scenario: Scenario) -> PreparedScenario:
     v0 = vector("initial_state.v", s.initial_state.v, n, positive=False)
     Delta = vector("controller.Delta", c.Delta, n)
     Gamma = vector("controller.Gamma", c.Gamma, p if len(c.Gamma) != 1 else 1)
+    alpha = vector("controller.alpha", c.alpha, n)
+    kn = vector("controller.kn", [c.kn], 1)[0]
+    rho_estimate = None
+    if c.rho == "auto":
+        r_max = _number("controller.rho_r_max", c.rho_r_max, positive=True)
+        margin = _number("controller.rho_margin", c.rho_margin, positive=True)
+        if margin < 1.0:
+            raise ScenarioError(f"controller.rho_margin = {margin}: must be >= 1")
+        rho_estimate = estimate_rho(
+            plant,
+            trajectory,
+            Delta,
+            alpha,
+            kn,
+            s.duration,
+            r_max=r_max,
+            margin=margin,
+        )
+        rho1 = [rho_estimate.rho1, 0.0]
+        rho2 = [rho_estimate.rho2, 0.0]
+    elif c.rho == "":
+        rho1 = vector("controller.rho1", c.rho1, 2, positive=False, nonnegative=True)
+        rho2 = vector("controller.rho2", c.rho2, 2, positive=False, nonnegative=True)
+    else:
+        raise ScenarioError(
+            f"controller.rho = '{c.rho}': use 'auto', or leave it out and give "
+            "rho1 and rho2"
+        )
     gains = ControlGains(
-        vector("controller.alpha", c.alpha, n),
+        alpha,
         vector("controller.Kr", c.Kr, n),
         np.broadcast_to(Gamma, (p,)).copy(),
-        vector("controller.kn", [c.kn], 1)[0],
-        vector("controller.rho1", c.rho1, 2, positive=False, nonnegative=True),
-        vector("controller.rho2", c.rho2, 2, positive=False, nonnegative=True),
+        kn,
+        rho1,
+        rho2,
     )
     designs = {
         name: make_gain_design(
@@ -313,7 +354,9 @@ def prepare(scenario: Scenario) -> PreparedScenario:
         max_step_size=sim.max_step_size,
         error_control=sim.error_control,
     )
-    return PreparedScenario(s, trajectory, gains, designs, integrator, q0, v0)
+    return PreparedScenario(
+        s, trajectory, gains, designs, integrator, q0, v0, rho_estimate
+    )
 
 
 def _make_trajectory(t: TrajectoryConfig, n: int, vector):

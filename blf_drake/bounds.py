@@ -1,0 +1,131 @@
+"""The bound ‖χ‖ ≤ ρ1 ‖e‖ + ρ2 ‖r‖ of eq. (chiBound): estimated, and checked.
+
+A user with a new arm cannot derive ρ1, ρ2 by hand. :func:`estimate_rho`
+samples the region a run can reach — t along the desired trajectory,
+|e_i| < Δ_i, ‖r‖ ≤ ``r_max`` — evaluates χ from the true model there, and
+returns the constants (ρ1, ρ2) that cover every sample while making the
+robust gain kn ρ1² + ρ2 of eq. (vr) smallest, times a safety ``margin``.
+:func:`chi_ratio` evaluates ‖χ‖ / (ρ1 ‖e‖ + ρ2 ‖r‖) along a simulated run,
+so that every run says whether the proof's premise held on it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+
+from blf_drake.control_law import ControlGains, rho
+from blf_drake.dynamics import uncertain_dynamics
+from blf_drake.trajectories import DesiredTrajectory
+
+
+@dataclasses.dataclass
+class RhoEstimate:
+    """Constants ρ1, ρ2 and how they were found."""
+
+    rho1: float
+    rho2: float
+    margin: float
+    r_max: float
+    num_samples: int
+    #: max ‖χ‖ / (ρ1‖e‖ + ρ2‖r‖) over fresh samples with the margin applied.
+    worst_ratio: float
+
+
+def _sample_region(plant, trajectory, Delta, alpha, r_max, duration, count, rng):
+    """Yields (e, r, χ) at random points of the reachable region."""
+    n = len(Delta)
+    context = plant.CreateDefaultContext()
+    for _ in range(count):
+        t = rng.uniform(0.0, duration)
+        qd, qd_dot, qd_ddot = trajectory.Eval(t)
+        e = rng.uniform(-1.0, 1.0, n) * Delta
+        direction = rng.standard_normal(n)
+        r = direction / np.linalg.norm(direction) * r_max * rng.uniform() ** (1 / n)
+        q, v = qd - e, qd_dot - (r - alpha * e)
+        yield e, r, uncertain_dynamics(plant, context, q, v, qd, qd_dot, qd_ddot, alpha)
+
+
+def estimate_rho(
+    plant: MultibodyPlant,
+    trajectory: DesiredTrajectory,
+    Delta: np.ndarray,
+    alpha: np.ndarray,
+    kn: float,
+    duration: float,
+    *,
+    r_max: float = 1.0,
+    margin: float = 1.5,
+    num_samples: int = 2000,
+    seed: int = 0,
+) -> RhoEstimate:
+    """Constant ρ1, ρ2 with ‖χ‖ ≤ ρ1 ‖e‖ + ρ2 ‖r‖ over the sampled region.
+
+    Among the (ρ1, ρ2) that cover every sample, the one minimizing
+    kn ρ1² + ρ2 (a convex problem in ρ1: ρ2(ρ1) = max_j (‖χ_j‖ − ρ1 ‖e_j‖)/‖r_j‖
+    is a maximum of affine functions) is scaled by ``margin`` ≥ 1. The
+    worst ratio is then measured on as many fresh samples.
+    """
+    rng = np.random.default_rng(seed)
+    samples = list(
+        _sample_region(
+            plant, trajectory, Delta, alpha, r_max, duration, num_samples, rng
+        )
+    )
+    a = np.array([np.linalg.norm(e) for e, _, _ in samples])
+    b = np.array([np.linalg.norm(r) for _, r, _ in samples])
+    c = np.array([np.linalg.norm(chi) for _, _, chi in samples])
+
+    def rho2_for(rho1):
+        return max(0.0, float(np.max((c - rho1 * a) / b)))
+
+    def cost(rho1):
+        return kn * rho1**2 + rho2_for(rho1)
+
+    upper = float(np.max(c / a))
+    grid = np.linspace(0.0, upper, 401)
+    best = grid[int(np.argmin([cost(x) for x in grid]))]
+    step = grid[1] - grid[0]
+    fine = np.linspace(max(0.0, best - step), best + step, 401)
+    rho1 = float(fine[int(np.argmin([cost(x) for x in fine]))])
+    rho1, rho2 = margin * rho1, margin * rho2_for(rho1)
+
+    check = list(
+        _sample_region(
+            plant, trajectory, Delta, alpha, r_max, duration, num_samples, rng
+        )
+    )
+    worst = max(
+        np.linalg.norm(chi) / (rho1 * np.linalg.norm(e) + rho2 * np.linalg.norm(r))
+        for e, r, chi in check
+    )
+    return RhoEstimate(rho1, rho2, margin, r_max, num_samples, float(worst))
+
+
+def chi_ratio(
+    plant: MultibodyPlant,
+    trajectory: DesiredTrajectory,
+    gains: ControlGains,
+    t: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+) -> np.ndarray:
+    """‖χ‖ / (ρ1(‖e‖) ‖e‖ + ρ2(‖e‖) ‖r‖) at each logged sample (0 where e = r = 0)."""
+    context = plant.CreateDefaultContext()
+    ratios = np.zeros(len(t))
+    for k in range(len(t)):
+        qd, qd_dot, qd_ddot = trajectory.Eval(t[k])
+        chi = uncertain_dynamics(
+            plant, context, q[k], v[k], qd, qd_dot, qd_ddot, gains.alpha
+        )
+        e = qd - q[k]
+        r = qd_dot - v[k] + gains.alpha * e
+        s = np.linalg.norm(e)
+        bound = rho(gains.rho1, s) * s + rho(gains.rho2, s) * np.linalg.norm(r)
+        norm_chi = np.linalg.norm(chi)
+        ratios[k] = (
+            norm_chi / bound if bound > 0 else (0.0 if norm_chi == 0 else np.inf)
+        )
+    return ratios
