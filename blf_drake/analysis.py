@@ -8,10 +8,16 @@ Everything else is read off the logged time series (1 ms or finer).
 from __future__ import annotations
 
 import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
 
 from blf_drake.barriers import GainDesign
-from blf_drake.control_law import ControlGains, gain_condition_margin
+from blf_drake.bounds import chi_ratio
+from blf_drake.control_law import ControlGains, beta, gain_condition_margin
 from blf_drake.simulation import SimulationResult
+from blf_drake.trajectories import DesiredTrajectory
+
+#: Relative slack of the V̇ ≤ −β‖x‖² check (V̇ is exact up to rounding).
+VDOT_TOLERANCE = 1e-9
 
 #: The keys of a design's entry in the JSON report (a contract).
 REPORT_KEYS = (
@@ -32,6 +38,15 @@ REPORT_KEYS = (
     "message",
 )
 
+#: Keys added by :func:`theorem_check` where the true model is at hand.
+THEOREM_KEYS = (
+    "chi_bound_holds",
+    "worst_chi_ratio",
+    "beta_min",
+    "vdot_bound_holds",
+    "theorem_conditions_hold",
+)
+
 
 def gain_condition_holds(design: GainDesign, gains: ControlGains) -> bool:
     """λmin(Ke(0) α) > 1/(4 kn): the theorem's gain condition at e = 0.
@@ -44,6 +59,47 @@ def gain_condition_holds(design: GainDesign, gains: ControlGains) -> bool:
 def tracking_error_of(result: SimulationResult) -> np.ndarray:
     """e = qd − q at the logged samples."""
     return result.qd - result.q
+
+
+def lyapunov_rate_bound(
+    gains: ControlGains, r: np.ndarray, e: np.ndarray, Ke: np.ndarray
+) -> np.ndarray:
+    """−β(t)‖x(t)‖², x = [r; e], eq. (Vldot5), β of eq. (beta1) at each sample."""
+    b = np.array([beta(gains, Ke_t) for Ke_t in Ke])
+    return -b * (np.sum(r**2, axis=1) + np.sum(e**2, axis=1))
+
+
+def theorem_check(
+    result: SimulationResult,
+    plant: MultibodyPlant,
+    trajectory: DesiredTrajectory,
+    gains: ControlGains,
+) -> dict:
+    """The proof's premises and conclusion, evaluated on a run's samples.
+
+    ``chi_bound_holds``: ‖χ‖ ≤ ρ1‖e‖ + ρ2‖r‖ (eq. chiBound) at every logged
+    sample, χ from the true model; ``worst_chi_ratio`` is the largest
+    ‖χ‖ / (ρ1‖e‖ + ρ2‖r‖). ``beta_min``: the least β of eq. (beta1) along
+    the run. ``vdot_bound_holds``: V̇ ≤ −β‖x‖² (eq. Vldot5) at every sample,
+    within :data:`VDOT_TOLERANCE` times max(1, max |V̇|) for rounding.
+    ``theorem_conditions_hold``: the χ bound held and β_min > 0, so the
+    theorem applies to this run: V̇ ≤ 0 and the certified bound follow.
+    """
+    if result.Ke is None or result.Vdot is None:
+        raise ValueError("the theorem check needs the run's analysis ports logged")
+    ratio = chi_ratio(plant, trajectory, gains, result.t, result.q, result.v)
+    betas = np.array([beta(gains, Ke_t) for Ke_t in result.Ke])
+    bound = lyapunov_rate_bound(gains, result.r, result.e, result.Ke)
+    slack = VDOT_TOLERANCE * max(1.0, float(np.max(np.abs(result.Vdot))))
+    chi_holds = bool(np.all(ratio <= 1.0))
+    beta_min = float(np.min(betas))
+    return {
+        "chi_bound_holds": chi_holds,
+        "worst_chi_ratio": float(np.max(ratio)),
+        "beta_min": beta_min,
+        "vdot_bound_holds": bool(np.all(result.Vdot <= bound + slack)),
+        "theorem_conditions_hold": chi_holds and beta_min > 0.0,
+    }
 
 
 def design_report(

@@ -12,8 +12,13 @@ import json
 import sys
 from pathlib import Path
 
-from blf_drake.analysis import design_report
-from blf_drake.scenario import ScenarioError, load_scenario, prepare, run_design
+from blf_drake.scenario import (
+    ScenarioError,
+    load_scenario,
+    prepare,
+    report_design,
+    run_design,
+)
 
 EXIT_BAD_INPUT = 2
 
@@ -24,7 +29,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _arguments(argv) -> argparse.Namespace:
-    parser = _Parser(prog="python -m blf_drake", description=__doc__.splitlines()[0])
+    parser = _Parser(
+        prog="python -m blf_drake", description="Run the scenarios of blf_drake."
+    )
     commands = parser.add_subparsers(
         dest="command", required=True, parser_class=_Parser
     )
@@ -38,32 +45,52 @@ def _arguments(argv) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def format_table(reports: dict[str, dict], n: int) -> str:
-    """The comparison table: one row per design."""
-    header = (
-        f"{'design':<7} {'max|e_i|/Δ_i':>{9 * n}}  {'violated':>8}  "
-        f"{'peak|τ_i| [N·m]':>{9 * n}}  {'V(0)':>9} {'V(T)':>9} {'max V̇':>10}  "
-        f"{'certified |e_i| ≤':>{9 * n}}  {'status'}"
-    )
-    lines = [header, "-" * len(header)]
-    for name, rep in reports.items():
-
-        def row(values):
-            return " ".join(f"{x:8.4f}" for x in values)
-
-        bound = row(rep["certified_e_bound"]) if rep["certified_e_bound"] else "none"
-        lines.append(
-            f"{name:<7} {row(rep['max_abs_e_over_delta']):>{9 * n}}  "
-            f"{'yes' if rep['violated'] else 'no':>8}  "
-            f"{row(rep['max_abs_tau']):>{9 * n}}  {rep['V_initial']:9.4f} "
-            f"{_number(rep['V_final']):>9} {_number(rep['max_Vdot'], 10):>10}  "
-            f"{bound:>{9 * n}}  {rep['status']}"
-        )
-    return "\n".join(lines)
+def _vector(values, digits: int = 3) -> str:
+    return " ".join(f"{x:.{digits}f}" for x in values)
 
 
-def _number(value, width=9) -> str:
-    return "-" if value is None else f"{value:{width}.4g}"
+def _scalar(value) -> str:
+    return "-" if value is None else f"{value:.4g}"
+
+
+def format_table(reports: dict[str, dict]) -> str:
+    """The comparison table: one row per design, one column per metric."""
+    columns = [
+        ("design", lambda name, r: name),
+        ("max |e_i|/Δ_i", lambda name, r: _vector(r["max_abs_e_over_delta"])),
+        ("violated", lambda name, r: "yes" if r["violated"] else "no"),
+        ("peak |τ_i| [N·m]", lambda name, r: _vector(r["max_abs_tau"], 2)),
+        ("V(0)", lambda name, r: _scalar(r["V_initial"])),
+        ("V(T)", lambda name, r: _scalar(r["V_final"])),
+        ("max V̇", lambda name, r: _scalar(r["max_Vdot"])),
+        (
+            "certified |e_i| ≤ [rad]",
+            lambda name, r: (
+                "none"
+                if r["certified_e_bound"] is None
+                else _vector(r["certified_e_bound"], 4)
+            ),
+        ),
+        (
+            "χ bound",
+            lambda name, r: (
+                "-"
+                if "chi_bound_holds" not in r
+                else ("holds" if r["chi_bound_holds"] else "FAILS")
+                + f" ({r['worst_chi_ratio']:.2f})"
+            ),
+        ),
+        ("status", lambda name, r: r["status"]),
+    ]
+    cells = [[title for title, _ in columns]] + [
+        [cell(name, rep) for _, cell in columns] for name, rep in reports.items()
+    ]
+    widths = [max(len(row[i]) for row in cells) for i in range(len(columns))]
+    lines = [
+        "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)) for row in cells
+    ]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(line.rstrip() for line in lines)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -73,15 +100,30 @@ def run(args: argparse.Namespace) -> int:
             raise ScenarioError(f"--duration = {args.duration}: must be > 0")
         scenario.duration = args.duration
     prepared = prepare(scenario)
+    print(
+        f"scenario {scenario.name}: arm {scenario.arm}, regressor "
+        f"{scenario.regressor} ({len(prepared.gains.Gamma)} parameters), "
+        f"{scenario.duration:g} s"
+    )
+    if prepared.rho_estimate is not None:
+        rho = prepared.rho_estimate
+        print(
+            f"rho: auto -> rho1 = {rho.rho1:.4g}, rho2 = {rho.rho2:.4g} (margin "
+            f"{rho.margin:g}, |r| <= {rho.r_max:g}, worst sampled ratio "
+            f"{rho.worst_ratio:.3g})"
+        )
     reports, results = {}, {}
-    for name, design in prepared.designs.items():
+    for name in prepared.designs:
         result = run_design(prepared, name)
         results[name] = result
-        reports[name] = design_report(result, design, prepared.gains)
-        print(f"{name}: {result.status} in {result.wall_time_s:.1f} s", file=sys.stderr)
-    n = len(prepared.q0)
-    print(f"scenario {scenario.name}: {scenario.duration:g} s, arm {scenario.arm}")
-    print(format_table(reports, n))
+        reports[name] = report_design(prepared, result)
+        print(
+            f"  {name}: {result.status} in {result.wall_time_s:.1f} s", file=sys.stderr
+        )
+    print(format_table(reports))
+    for name, rep in reports.items():
+        if rep["message"]:
+            print(f"{name}: {rep['message']}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(
@@ -90,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
     if args.plots:
         from blf_drake import plots
 
-        plots.write_scenario_figures(prepared, results, args.plots)
+        for path in plots.write_scenario_figures(prepared, results, args.plots):
+            print(f"wrote {path}")
     return 0
 
 

@@ -19,9 +19,9 @@ import numpy as np
 from matplotlib.figure import Figure
 from pydrake.systems.framework import DiagramBuilder
 
-from blf_drake.analysis import tracking_error_of
+from blf_drake.analysis import lyapunov_rate_bound, tracking_error_of
 from blf_drake.barriers import GainDesign
-from blf_drake.control_law import ControlGains, beta
+from blf_drake.control_law import ControlGains
 from blf_drake.diagram import MakeArmPlant, MakeRegressor
 from blf_drake.scenario import PreparedScenario
 from blf_drake.simulation import SimulationResult
@@ -234,14 +234,6 @@ def plot_parameter_estimates(
     )
     fig.suptitle(f"{title}: parameter estimates, design {result.design}")
     return fig
-
-
-def lyapunov_rate_bound(
-    gains: ControlGains, r: np.ndarray, e: np.ndarray, Ke: np.ndarray
-) -> np.ndarray:
-    """−β(t)‖x(t)‖², x = [r; e], eq. (Vldot5), β of eq. (beta1) at each sample."""
-    b = np.array([beta(gains, Ke_t) for Ke_t in Ke])
-    return -b * (np.sum(r**2, axis=1) + np.sum(e**2, axis=1))
 
 
 def plot_lyapunov(result: SimulationResult, gains: ControlGains, title: str) -> Figure:

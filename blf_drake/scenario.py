@@ -19,8 +19,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_data, yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
+from blf_drake.analysis import design_report, theorem_check
 from blf_drake.barriers import GAIN_DESIGNS, GainDesign, make_gain_design
 from blf_drake.bounds import RhoEstimate, estimate_rho
 from blf_drake.control_law import ControlGains, check_vector
@@ -242,6 +244,8 @@ class PreparedScenario:
     integrator: IntegratorSettings
     q0: np.ndarray
     v0: np.ndarray
+    #: The arm with its true parameters, for analysis.
+    plant: MultibodyPlant | None = None
     #: How ρ1, ρ2 were estimated, for ``rho: auto``.
     rho_estimate: RhoEstimate | None = None
 
@@ -355,7 +359,7 @@ def prepare(scenario: Scenario) -> PreparedScenario:
         error_control=sim.error_control,
     )
     return PreparedScenario(
-        s, trajectory, gains, designs, integrator, q0, v0, rho_estimate
+        s, trajectory, gains, designs, integrator, q0, v0, plant, rho_estimate
     )
 
 
@@ -408,6 +412,32 @@ def build_loop(prepared: PreparedScenario, design: str, **kwargs) -> ClosedLoop:
         theta_hat0_scale=s.theta_hat0_scale,
         **kwargs,
     )
+
+
+def report_design(prepared: PreparedScenario, result: SimulationResult) -> dict:
+    """The JSON report of one run: metrics, and the theorem checked on it.
+
+    Where the theorem's conditions did not hold on the run, the message says
+    so plainly: V̇ ≤ 0 and the certified bound are then not guaranteed.
+    """
+    report = design_report(result, prepared.designs[result.design], prepared.gains)
+    if result.Vdot is None or prepared.plant is None:
+        return report
+    check = theorem_check(result, prepared.plant, prepared.trajectory, prepared.gains)
+    report.update(check)
+    problems = []
+    if not check["chi_bound_holds"]:
+        problems.append(
+            f"|chi| exceeded rho1 |e| + rho2 |r| (worst ratio "
+            f"{check['worst_chi_ratio']:.3g})"
+        )
+    if check["beta_min"] <= 0.0:
+        problems.append(f"beta fell to {check['beta_min']:.3g} <= 0")
+    if problems:
+        note = "theorem conditions not met on this run: " + "; ".join(problems)
+        note += ", so V̇ <= 0 and the certified bound are not guaranteed"
+        report["message"] = "; ".join(m for m in (report["message"], note) if m)
+    return report
 
 
 def run_design(
