@@ -247,14 +247,14 @@ def plot_lyapunov(result: SimulationResult, gains: ControlGains, title: str) -> 
     ax_V.plot(t, result.V, color="tab:blue", lw=1.0, label="V")
     if len(t) and np.all(result.V > 0):
         ax_V.set_yscale("log")
-    ax_V.set_ylabel("V")
+    ax_V.set_ylabel("V [J]")
     bound = lyapunov_rate_bound(gains, result.r, result.e, result.Ke)
     ax_Vdot.plot(t, result.Vdot, color="tab:blue", lw=1.0, label="V̇")
     ax_Vdot.plot(t, bound, color="k", ls="--", lw=0.9, label="−β‖x‖², eq. (Vldot5)")
     scale = max(np.abs(result.Vdot).max(initial=0.0), np.abs(bound).max(initial=0.0))
     if scale > 0:  # V̇ spans decades as the errors converge
         ax_Vdot.set_yscale("symlog", linthresh=max(1e-6 * scale, 1e-12))
-    ax_Vdot.set_ylabel("V̇ [1/s]")
+    ax_Vdot.set_ylabel("V̇ [W]")
     ax_Vdot.set_xlabel("t [s]")
     for ax in (ax_V, ax_Vdot):
         ax.grid(alpha=0.3)
@@ -280,8 +280,8 @@ def plot_gain_designs(
         ax_K.plot(s, gain, color=_color(name, index), label=label)
         ax_U.plot(s, term, color=_color(name, index), label=label)
     ax_K.set_yscale("log")
-    ax_K.set_ylabel(f"Ke_{joint + 1}(e)")
-    ax_U.set_ylabel(f"barrier term of V, joint {joint + 1}")
+    ax_K.set_ylabel(f"Ke_{joint + 1}(e) [N·m/rad]")
+    ax_U.set_ylabel(f"barrier term of V, joint {joint + 1} [J]")
     # The terms differ by decades near ±Δ; near e = 0 (where they are 0 and
     # alike, ~ e²) the log scale cuts them off at |e| = Δ/10.
     terms = [np.asarray(line.get_ydata()) for line in ax_U.get_lines()]
