@@ -35,15 +35,26 @@ class RhoEstimate:
 
 
 def _sample_region(plant, trajectory, Delta, alpha, r_max, duration, count, rng):
-    """Yields (e, r, χ) at random points of the reachable region."""
+    """Yields (e, r, χ) at random points of the reachable region.
+
+    The bound must hold for every mix of ‖e‖ and ‖r‖, so their sizes are
+    drawn independently and uniformly (a uniform draw in the 2n-dimensional
+    region would put nearly every sample at its surface, where ‖r‖ ≈ r_max
+    lets ρ2 hide what only ρ1 can cover when r is small); a tenth of the
+    samples have r = 0 and a tenth e = 0.
+    """
     n = len(Delta)
     context = plant.CreateDefaultContext()
-    for _ in range(count):
+    for k in range(count):
         t = rng.uniform(0.0, duration)
         qd, qd_dot, qd_ddot = trajectory.Eval(t)
-        e = rng.uniform(-1.0, 1.0, n) * Delta
+        e = rng.uniform(-1.0, 1.0, n) * Delta * rng.uniform()
         direction = rng.standard_normal(n)
-        r = direction / np.linalg.norm(direction) * r_max * rng.uniform() ** (1 / n)
+        r = direction / np.linalg.norm(direction) * r_max * rng.uniform()
+        if k % 10 == 0:
+            r[:] = 0.0
+        elif k % 10 == 1:
+            e[:] = 0.0
         q, v = qd - e, qd_dot - (r - alpha * e)
         yield e, r, uncertain_dynamics(plant, context, q, v, qd, qd_dot, qd_ddot, alpha)
 
@@ -78,17 +89,21 @@ def estimate_rho(
     b = np.array([np.linalg.norm(r) for _, r, _ in samples])
     c = np.array([np.linalg.norm(chi) for _, _, chi in samples])
 
+    # With r = 0 only ρ1 can cover χ: ρ1 ≥ max ‖χ‖/‖e‖ there.
+    rho1_min = float(np.max(c[b == 0] / a[b == 0], initial=0.0))
+    has_r = b > 0
+
     def rho2_for(rho1):
-        return max(0.0, float(np.max((c - rho1 * a) / b)))
+        return max(0.0, float(np.max((c[has_r] - rho1 * a[has_r]) / b[has_r])))
 
     def cost(rho1):
         return kn * rho1**2 + rho2_for(rho1)
 
-    upper = float(np.max(c / a))
-    grid = np.linspace(0.0, upper, 401)
+    upper = max(rho1_min, float(np.max(c[a > 0] / a[a > 0])))
+    grid = np.linspace(rho1_min, upper, 401)
     best = grid[int(np.argmin([cost(x) for x in grid]))]
     step = grid[1] - grid[0]
-    fine = np.linspace(max(0.0, best - step), best + step, 401)
+    fine = np.linspace(max(rho1_min, best - step), best + step, 401)
     rho1 = float(fine[int(np.argmin([cost(x) for x in fine]))])
     rho1, rho2 = margin * rho1, margin * rho2_for(rho1)
 
@@ -100,6 +115,7 @@ def estimate_rho(
     worst = max(
         np.linalg.norm(chi) / (rho1 * np.linalg.norm(e) + rho2 * np.linalg.norm(r))
         for e, r, chi in check
+        if np.any(e) or np.any(r)
     )
     return RhoEstimate(rho1, rho2, margin, r_max, num_samples, float(worst))
 
