@@ -15,7 +15,7 @@ from collections.abc import Callable
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import MatrixGain, VectorLogSink
 
 from blf_drake import regressor
@@ -37,13 +37,32 @@ ANALYSIS_PORTS = (
 
 @dataclasses.dataclass
 class ClosedLoop:
-    """A built closed-loop diagram and handles to its named parts."""
+    """A built closed-loop diagram and handles to its named parts.
+
+    ``controller`` is any system with the ports of
+    :class:`ConstrainedAdaptiveController` (``estimated_state``,
+    ``desired_state``, ``desired_acceleration`` in, ``generalized_force``
+    out); ``name`` names its design, ``Delta`` the error bounds the run is
+    judged against, and ``stop_at_barrier`` whether crossing them must stop
+    the run (a barrier design's gain is undefined past them).
+    """
 
     diagram: Diagram
     plant: MultibodyPlant
-    controller: ConstrainedAdaptiveController
+    controller: LeafSystem
     trajectory_source: DesiredTrajectorySource
     loggers: dict[str, VectorLogSink]
+    name: str
+    Delta: np.ndarray
+    stop_at_barrier: bool
+
+    def tracking_error(self, root_context: Context) -> np.ndarray:
+        """e = qd − q at a context of the diagram."""
+        source, plant = self.trajectory_source, self.plant
+        qd = source.GetOutputPort("desired_state").Eval(
+            source.GetMyContextFromRoot(root_context)
+        )[: plant.num_positions()]
+        return qd - plant.GetPositions(plant.GetMyContextFromRoot(root_context))
 
 
 def MakeArmPlant(builder: DiagramBuilder, arm: str) -> MultibodyPlant:
@@ -71,13 +90,33 @@ def MakeRegressor(plant: MultibodyPlant, kind: str):
 def ConnectClosedLoop(
     builder: DiagramBuilder,
     plant: MultibodyPlant,
-    controller: ConstrainedAdaptiveController,
+    controller: LeafSystem,
     trajectory: DesiredTrajectory,
     *,
     log_period: float | None = 1e-3,
     log_analysis: bool = True,
+    name: str | None = None,
+    Delta: np.ndarray | None = None,
+    stop_at_barrier: bool | None = None,
 ) -> ClosedLoop:
-    """Adds the trajectory source and loggers and connects the loop."""
+    """Adds the trajectory source and loggers, connects the loop, builds it.
+
+    For a :class:`ConstrainedAdaptiveController`, ``name``, ``Delta`` and
+    ``stop_at_barrier`` come from its design; another controller (a
+    baseline) must give them, and ``log_analysis`` only where it has the
+    analysis ports.
+    """
+    if isinstance(controller, ConstrainedAdaptiveController):
+        design = controller.design
+        name = design.name if name is None else name
+        Delta = design.Delta if Delta is None else Delta
+        stop_at_barrier = (
+            design.constrains_error if stop_at_barrier is None else stop_at_barrier
+        )
+    if name is None or Delta is None or stop_at_barrier is None:
+        raise ValueError(
+            "name, Delta and stop_at_barrier are needed for this controller"
+        )
     builder.AddNamedSystem("controller", controller)
     source = builder.AddNamedSystem(
         "desired_trajectory", DesiredTrajectorySource(trajectory)
@@ -85,8 +124,10 @@ def ConnectClosedLoop(
     builder.Connect(
         plant.get_state_output_port(), controller.GetInputPort("estimated_state")
     )
-    for name in ("desired_state", "desired_acceleration"):
-        builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
+    for port_name in ("desired_state", "desired_acceleration"):
+        builder.Connect(
+            source.GetOutputPort(port_name), controller.GetInputPort(port_name)
+        )
     # τ is in velocity order; the actuation input is in actuator order.
     B = plant.MakeActuationMatrix()
     torque = controller.GetOutputPort("generalized_force")
@@ -106,15 +147,24 @@ def ConnectClosedLoop(
         }
         if log_analysis:
             logged.update({p: controller.GetOutputPort(p) for p in ANALYSIS_PORTS})
-        for name, port in logged.items():
+        for signal, port in logged.items():
             sink = builder.AddNamedSystem(
-                f"log_{name}", VectorLogSink(port.size(), log_period)
+                f"log_{signal}", VectorLogSink(port.size(), log_period)
             )
             builder.Connect(port, sink.get_input_port())
-            loggers[name] = sink
+            loggers[signal] = sink
     diagram = builder.Build()
     diagram.set_name("closed_loop")
-    return ClosedLoop(diagram, plant, controller, source, loggers)
+    return ClosedLoop(
+        diagram,
+        plant,
+        controller,
+        source,
+        loggers,
+        name,
+        np.asarray(Delta, dtype=float),
+        bool(stop_at_barrier),
+    )
 
 
 def MakeClosedLoop(

@@ -55,7 +55,8 @@ class SimulationResult:
     Delta: np.ndarray
     status: str
     message: str
-    V_initial: float
+    #: V(0) for a controller with a Lyapunov function (else None).
+    V_initial: float | None
     steps: int
     wall_time_s: float
     first_violation_time: float | None
@@ -78,26 +79,26 @@ class _BarrierMonitor:
 
     def __init__(self, loop: ClosedLoop):
         self._loop = loop
-        self._port = loop.controller.GetOutputPort("tracking_error")
-        self._design = loop.controller.design
         self.first_violation_time: float | None = None
         self.crossing_message: str | None = None
 
     def __call__(self, root_context) -> EventStatus:
-        controller = self._loop.controller
-        e = self._port.Eval(controller.GetMyContextFromRoot(root_context))
-        ratio = np.abs(e) / self._design.Delta
+        # e = qd − q straight from the source and the plant: reading the
+        # controller's port would compute τ once more per step.
+        e = self._loop.tracking_error(root_context)
+        Delta = self._loop.Delta
+        ratio = np.abs(e) / Delta
         if np.all(ratio < 1.0):
             return EventStatus.Succeeded()
         t = root_context.get_time()
         if self.first_violation_time is None:
             self.first_violation_time = t
-        if not self._design.constrains_error and np.all(np.isfinite(e)):
+        if not self._loop.stop_at_barrier and np.all(np.isfinite(e)):
             return EventStatus.Succeeded()
         i = int(np.nanargmax(ratio)) if np.any(np.isfinite(ratio)) else 0
         self.crossing_message = (
             f"joint {i + 1} reached the barrier at t = {t:.6g} s: "
-            f"|e| = {abs(e[i]):.6g} >= Delta = {self._design.Delta[i]:.6g}"
+            f"|e| = {abs(e[i]):.6g} >= Delta = {Delta[i]:.6g}"
         )
         # Failed() must name a C++ system (the diagram): naming a Python
         # LeafSystem here crashes the process in pydrake 1.51.
@@ -121,16 +122,19 @@ def Simulate(
     plant.SetPositions(plant_context, np.asarray(q0, dtype=float))
     plant.SetVelocities(plant_context, np.asarray(v0, dtype=float))
 
-    controller_context = controller.GetMyContextFromRoot(root)
-    e0 = controller.GetOutputPort("tracking_error").Eval(controller_context)
-    Delta = controller.design.Delta
+    e0 = loop.tracking_error(root)
+    Delta = loop.Delta
     if np.any(np.abs(e0) >= Delta):
         i = int(np.argmax(np.abs(e0) / Delta))
         raise ValueError(
             f"initial tracking error |e_{i + 1}(0)| = {abs(e0[i]):.6g} must be "
             f"< Delta_{i + 1} = {Delta[i]:.6g}"
         )
-    V_initial = controller.CalcLyapunovValue(controller_context)
+    V_initial = (
+        controller.CalcLyapunovValue(controller.GetMyContextFromRoot(root))
+        if hasattr(controller, "CalcLyapunovValue")
+        else None
+    )
 
     monitor = _BarrierMonitor(loop)
     simulator.set_monitor(monitor)
@@ -153,7 +157,7 @@ def Simulate(
 
     logs = {name: sink.FindLog(root) for name, sink in loop.loggers.items()}
     result = SimulationResult(
-        design=controller.design.name,
+        design=loop.name,
         Delta=Delta.copy(),
         status=status,
         message=message,
@@ -168,11 +172,8 @@ def Simulate(
 
 def _failure_message(loop: ClosedLoop, root_context, error: Exception) -> str:
     """Drake's reason, with where the error stood when the run stopped."""
-    controller = loop.controller
-    e = controller.GetOutputPort("tracking_error").Eval(
-        controller.GetMyContextFromRoot(root_context)
-    )
-    ratio = np.abs(e) / controller.design.Delta
+    e = loop.tracking_error(root_context)
+    ratio = np.abs(e) / loop.Delta
     i = int(np.nanargmax(ratio)) if np.any(np.isfinite(ratio)) else 0
     reason = str(error).strip().splitlines()[0] if str(error).strip() else repr(error)
     return (
