@@ -1,7 +1,7 @@
 """The 7-dof iiwa14 scenario: automatic base regressor, rho: auto, closed loop.
 
-A shortened horizon: the trajectory has ramped up enough by 2.2 s for the
-gravity load on joint 2 to push `const` out of its bound (at about 1.8 s).
+A shortened horizon: the trajectory has ramped up enough by 2 s for the
+gravity load on joint 2 to push `const` out of its bound (at about 1.6 s).
 """
 
 import numpy as np
@@ -9,7 +9,7 @@ import pytest
 
 from blf_drake.scenario import load_scenario, prepare, report_design, run_design
 
-HORIZON = 2.2
+HORIZON = 2.0
 
 
 @pytest.fixture(scope="module")

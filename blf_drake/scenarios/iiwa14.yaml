@@ -3,16 +3,19 @@
 # plant (50 base parameters: 43 inertial, 7 damping) and rho estimated from
 # the model.
 #
-# Why these gains: every design has the same gain at e = 0, Ke(0) = 100 I
-# (tan k = 100, log k = 100 Δ² = 0.25, const k = 100). theta_hat(0) = 0, so
+# Why these gains: every design has the same gain at e = 0, Ke(0) = 200 I
+# (tan k = 200, log k = 200 Δ² = 0.18, const k = 200). theta_hat(0) = 0, so
 # at first nothing compensates gravity: as the trajectory ramps up, joint 2
-# carries ~30 N·m of gravity load, more than Ke(0) Δ = 5 N·m plus the damping
-# terms can hold inside Δ = 0.05 rad with a constant gain. `const` leaves the
-# bound on joint 2 (about t = 1.8 s); the barrier designs raise their gain near
-# the bound and stay inside while θ̂ learns. alpha = Kr = 1 keep the robust
-# gain kn ρ1² + ρ2 near 20: ρ2 grows with α λmax(M), and the smallest
-# eigenvalue of M is 1e-3 kg·m² (joint 7), so larger gains make the closed
-# loop stiff and the error-controlled integrator slow.
+# carries ~30 N·m of gravity load, more than a constant gain holds inside
+# Δ = 0.03 rad. `const` leaves the bound on joint 2 (at about t = 1.6 s, up
+# to 1.33 Δ); the barrier designs raise their gain near the bound and stay
+# inside (tan: 0.79 Δ) while θ̂ learns.
+# rho: auto must cover the gravity term G(q) − G(qd) with ρ1 alone when r is
+# small, which gives ρ1 ≈ 94; the robust gain kn ρ1² + ρ2 stays near 33 only
+# with a small kn, and the theorem's condition λmin(Ke α) > 1/(4 kn) holds
+# with room (200 > 83). alpha = Kr = 1 because ρ2 grows with α λmax(M) and
+# the smallest eigenvalue of M is 1e-3 kg·m² (joint 7): larger damping gains
+# make the closed loop stiff and the error-controlled integrator slow.
 arm: iiwa14
 regressor: automatic_base
 duration: 5.0
@@ -22,19 +25,19 @@ trajectory:
   frequency: [0.7, 0.9, 1.1, 0.8, 1.3, 1.0, 1.5]     # rad/s, distinct per joint
   ramp: 0.3
 initial_state:
-  q: [0.02, -0.02, 0.02, -0.02, 0.02, -0.02, 0.02]   # e(0) = 0.4 Δ on every joint
+  q: [0.01, -0.01, 0.01, -0.01, 0.01, -0.01, 0.01]   # |e(0)| = Δ/3 on every joint
   v: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 theta_hat0_scale: 0.0
 controller:
   alpha: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
   Kr: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
-  Delta: [0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05]
+  Delta: [0.03, 0.03, 0.03, 0.03, 0.03, 0.03, 0.03]
   Gamma: [1.0]                   # one value: the same gain for all 50 parameters
-  kn: 0.002                      # 1/(4 kn) = 125 < λmin(Ke(0) α) = 400
+  kn: 0.003                      # 1/(4 kn) = 83 < λmin(Ke(0) α) = 200
   rho: auto                      # sampled over |e_i| < Δ_i, |r| <= rho_r_max
   rho_r_max: 1.0
   rho_margin: 1.5
   designs:
-    log: {k: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]}
-    tan: {k: [400.0, 400.0, 400.0, 400.0, 400.0, 400.0, 400.0]}
-    const: {k: [400.0, 400.0, 400.0, 400.0, 400.0, 400.0, 400.0]}
+    log: {k: [0.18, 0.18, 0.18, 0.18, 0.18, 0.18, 0.18]}
+    tan: {k: [200.0, 200.0, 200.0, 200.0, 200.0, 200.0, 200.0]}
+    const: {k: [200.0, 200.0, 200.0, 200.0, 200.0, 200.0, 200.0]}
