@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint notebooks bench clean
+.PHONY: demo test lint notebooks bench clean venv
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,7 +18,10 @@ demo: $(STAMP)
 	$(BIN)/python -m blf_drake run paper --json results/paper.json --plots results
 
 lint: $(STAMP)
-	$(BIN)/ruff check blf_drake tests
+	$(BIN)/ruff check blf_drake tests notebooks
+
+notebooks: $(STAMP)
+	$(BIN)/python -m blf_drake.notebook_runner --output-dir results/notebooks notebooks/*.ipynb
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest -q

@@ -1,0 +1,102 @@
+"""The notebooks: committed without outputs, and run clean with short horizons.
+
+Each notebook runs in a kernel of this interpreter (see
+:mod:`blf_drake.notebook_runner`) in a temporary folder; any error, any
+stderr output and any warning in an output fails it.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from blf_drake.notebook_runner import (
+    DURATION_VARIABLE,
+    execute_notebook,
+    output_problems,
+    unclean_cells,
+)
+
+NOTEBOOK_DIR = Path(__file__).resolve().parents[1] / "notebooks"
+NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
+#: Simulated seconds per notebook under test: the 7-dof arm is slow.
+DURATIONS = {"03_iiwa14": 0.2}
+DEFAULT_DURATION = 0.5
+#: Files a notebook writes, relative to its working folder.
+WRITES = {"03_iiwa14": ["results/iiwa14_tan.html"]}
+CELL_TIMEOUT_S = 120
+
+
+def test_the_notebooks_are_there():
+    assert {"01_paper_scenario", "02_gain_designs", "03_iiwa14"} <= {
+        path.stem for path in NOTEBOOKS
+    }
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda path: path.stem)
+def test_notebook_is_committed_without_outputs(path):
+    notebook = nbformat.read(path, as_version=4)
+    nbformat.validate(notebook)
+    assert unclean_cells(notebook) == [], "clear the outputs before committing"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda path: path.stem)
+def test_notebook_runs_without_errors_or_warnings(path, tmp_path):
+    duration = DURATIONS.get(path.stem, DEFAULT_DURATION)
+    notebook = execute_notebook(
+        path,
+        cwd=tmp_path,
+        env={DURATION_VARIABLE: str(duration)},
+        timeout=CELL_TIMEOUT_S,
+    )
+    assert output_problems(notebook) == []
+    code = [cell for cell in notebook.cells if cell.cell_type == "code"]
+    assert all(cell.execution_count is not None for cell in code)
+    figures = [
+        output
+        for cell in code
+        for output in cell.outputs
+        if "image/png" in output.get("data", {})
+    ]
+    assert figures, "no figure was displayed"
+    for written in WRITES.get(path.stem, []):
+        assert (tmp_path / written).is_file(), written
+
+
+def test_kernel_runs_this_interpreter(tmp_path):
+    path = tmp_path / "which_python.ipynb"
+    nbformat.write(
+        nbformat.v4.new_notebook(
+            cells=[nbformat.v4.new_code_cell("import sys\nprint(sys.executable)")]
+        ),
+        path,
+    )
+    notebook = execute_notebook(path, timeout=60)
+    (output,) = notebook.cells[0].outputs
+    assert output["text"].strip() == sys.executable
+
+
+def test_problems_are_found():
+    notebook = nbformat.v4.new_notebook(
+        cells=[nbformat.v4.new_code_cell("x") for _ in range(3)]
+    )
+    outputs = nbformat.v4
+    notebook.cells[0].outputs = [
+        outputs.new_output("error", ename="ValueError", evalue="bad", traceback=[])
+    ]
+    notebook.cells[1].outputs = [
+        outputs.new_output("stream", name="stderr", text="INFO: something\n")
+    ]
+    notebook.cells[2].outputs = [
+        outputs.new_output("stream", name="stdout", text="RuntimeWarning: x\n")
+    ]
+    notebook.cells[2].execution_count = 3
+    assert output_problems(notebook) == [
+        "cell 0: ValueError: bad",
+        "cell 1: stderr: INFO: something",
+        "cell 2: warning: RuntimeWarning: x",
+    ]
+    assert unclean_cells(notebook) == [0, 1, 2]
