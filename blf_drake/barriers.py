@@ -83,8 +83,12 @@ class TanBarrier(GainDesign):
 
     name = "tan"
 
+    def __init__(self, k: np.ndarray, Delta: np.ndarray):
+        super().__init__(k, Delta)
+        self._half_pi_over_Delta2 = 0.5 * np.pi / self.Delta**2  # per call, hot
+
     def gain(self, e: np.ndarray) -> np.ndarray:
-        return self.k * (1.0 + np.tan(0.5 * np.pi * e**2 / self.Delta**2) ** 2)
+        return self.k * (1.0 + np.tan(self._half_pi_over_Delta2 * (e * e)) ** 2)
 
     def potential(self, e: np.ndarray) -> float:
         D2 = self.Delta**2

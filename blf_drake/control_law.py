@@ -13,6 +13,7 @@ with α, Kr, Γ positive diagonal (stored as their diagonals), kn > 0 and
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -89,7 +90,7 @@ def rho(coefficients: tuple[float, float], s: float) -> float:
 
 def robust_gain(gains: ControlGains, e: np.ndarray) -> float:
     """kn ρ1(‖e‖)² + ρ2(‖e‖), the scalar gain of vR in eq. (vr)."""
-    s = float(np.linalg.norm(e))
+    s = math.sqrt(float(e @ e))  # ‖e‖; cheaper than np.linalg.norm per call
     return gains.kn * rho(gains.rho1, s) ** 2 + rho(gains.rho2, s)
 
 
@@ -102,7 +103,7 @@ def control_torque(
     Ke: np.ndarray,
 ) -> np.ndarray:
     """τ = Yd θ̂ + Kr r + Ke(e) e + (kn ρ1² + ρ2) r, eqs. (tau) and (vr)."""
-    return Yd @ theta_hat + gains.Kr * r + Ke * e + robust_gain(gains, e) * r
+    return Yd @ theta_hat + (gains.Kr + robust_gain(gains, e)) * r + Ke * e
 
 
 def parameter_rate(gains: ControlGains, Yd: np.ndarray, r: np.ndarray) -> np.ndarray:

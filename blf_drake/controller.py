@@ -31,7 +31,7 @@ from blf_drake.control_law import (
 from blf_drake.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(slots=True)
 class _Signals:
     """What τ and θ̂' share at one context (one cache entry)."""
 
@@ -131,20 +131,27 @@ class ConstrainedAdaptiveController(LeafSystem):
         self.DeclareContinuousState(BasicVector(theta_hat0))
 
         desired = {self._desired_state.ticket(), self._desired_acceleration.ticket()}
-        self._desired_regressor = desired_regressor
-        self._Yd_cache = self.DeclareCacheEntry(
-            "desired regressor Yd",
-            self._MakeValueProducer(self._CalcDesiredRegressor),
-            prerequisites_of_calc=(
-                desired if desired_regressor is None else {self.time_ticket()}
-            ),
-        )
+        if desired_regressor is None:
+            # Online: Yd from the desired inputs, cached apart from τ because
+            # it does not change with the state (e.g. an implicit integrator's
+            # Jacobian perturbs only the state).
+            Yd_cache = self.DeclareCacheEntry(
+                "desired regressor Yd",
+                self._MakeValueProducer(self._CalcDesiredRegressor),
+                prerequisites_of_calc=desired,
+            )
+            self._Yd = Yd_cache.Eval
+            Yd_ticket = Yd_cache.ticket()
+        else:
+            # Known in advance: a lookup by time, cheap enough to do in place.
+            self._Yd = lambda context: desired_regressor(context.get_time())
+            Yd_ticket = self.time_ticket()
         self._signals_cache = self.DeclareCacheEntry(
             "control signals",
             self._MakeValueProducer(self._CalcSignals),
             prerequisites_of_calc={
                 self._estimated_state.ticket(),
-                self._Yd_cache.ticket(),
+                Yd_ticket,
                 self.xc_ticket(),
                 *desired,
             },
@@ -213,9 +220,6 @@ class ConstrainedAdaptiveController(LeafSystem):
 
     # Calculations.
     def _CalcDesiredRegressor(self, context: Context, value: AbstractValue) -> None:
-        if self._desired_regressor is not None:
-            value.set_value(self._desired_regressor(context.get_time()))
-            return
         n = self._n
         xd = self._desired_state.Eval(context)
         qdd = self._desired_acceleration.Eval(context)
@@ -226,7 +230,7 @@ class ConstrainedAdaptiveController(LeafSystem):
         x = self._estimated_state.Eval(context)
         xd = self._desired_state.Eval(context)
         qdd = self._desired_acceleration.Eval(context)
-        Yd = self._Yd_cache.Eval(context)
+        Yd = self._Yd(context)
         q, v = x[:n], x[n:]
         e = tracking_error(xd[:n], q)
         e_dot = tracking_error(xd[n:], v)

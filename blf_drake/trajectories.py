@@ -18,7 +18,8 @@ from __future__ import annotations
 from typing import Protocol
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Context, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 from pydrake.trajectories import PiecewisePolynomial, Trajectory
 
 
@@ -113,17 +114,29 @@ class DesiredTrajectorySource(LeafSystem):
         super().__init__()
         self._trajectory = trajectory
         n = trajectory.num_joints
+        # One evaluation per time, shared by both ports.
+        self._sample = self.DeclareCacheEntry(
+            "desired trajectory sample",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(None),
+                calc=lambda context, value: value.set_value(
+                    self._trajectory.Eval(context.get_time())
+                ),
+            ),
+            prerequisites_of_calc={self.time_ticket()},
+        )
+        sample = {self._sample.ticket()}
         self.DeclareVectorOutputPort(
             "desired_state",
             BasicVector(2 * n),
             self._CalcDesiredState,
-            prerequisites_of_calc={self.time_ticket()},
+            prerequisites_of_calc=sample,
         )
         self.DeclareVectorOutputPort(
             "desired_acceleration",
             BasicVector(n),
             self._CalcDesiredAcceleration,
-            prerequisites_of_calc={self.time_ticket()},
+            prerequisites_of_calc=sample,
         )
 
     @property
@@ -131,8 +144,8 @@ class DesiredTrajectorySource(LeafSystem):
         return self._trajectory
 
     def _CalcDesiredState(self, context: Context, output: BasicVector) -> None:
-        q, qd, _ = self._trajectory.Eval(context.get_time())
+        q, qd, _ = self._sample.Eval(context)
         output.SetFromVector(np.concatenate([q, qd]))
 
     def _CalcDesiredAcceleration(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._trajectory.Eval(context.get_time())[2])
+        output.SetFromVector(self._sample.Eval(context)[2])
