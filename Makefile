@@ -26,5 +26,8 @@ notebooks: $(STAMP)
 test: $(STAMP) lint
 	$(BIN)/python -m pytest -q
 
+bench: $(STAMP)
+	$(BIN)/python -m blf_drake.bench --json results/bench.json --scaling
+
 clean:
 	rm -rf $(VENV) results build *.egg-info
