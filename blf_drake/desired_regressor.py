@@ -259,21 +259,21 @@ class BatchedJointTorqueRegressor:
     """
 
     def __init__(self, regressor: JointTorqueRegressor):
-        plant = regressor._plant
+        plant = regressor.plant
         context = plant.CreateDefaultContext()
         self._n = plant.num_velocities()
         self._gravity = plant.gravity_field().gravity_vector().copy()
         # Where each full column lands in the output (−1: not a base column).
-        position = np.full(10 * len(regressor._bodies) + len(regressor._joints), -1)
-        position[regressor._columns] = np.arange(len(regressor._columns))
-        self._p = len(regressor._columns)
+        position = np.full(10 * len(regressor.bodies) + len(regressor.joints), -1)
+        position[regressor.columns] = np.arange(len(regressor.columns))
+        self._p = len(regressor.columns)
         block_of_body = {
-            body.index(): 10 * k for k, body in enumerate(regressor._bodies)
+            body.index(): 10 * k for k, body in enumerate(regressor.bodies)
         }
         self._damping = [
-            (joint.velocity_start(), position[10 * len(regressor._bodies) + j])
-            for j, joint in enumerate(regressor._joints)
-            if position[10 * len(regressor._bodies) + j] >= 0
+            (joint.velocity_start(), position[10 * len(regressor.bodies) + j])
+            for j, joint in enumerate(regressor.joints)
+            if position[10 * len(regressor.bodies) + j] >= 0
         ]
         inboard = {
             plant.get_joint(j).child_body().index(): plant.get_joint(j)

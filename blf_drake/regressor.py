@@ -194,6 +194,25 @@ class JointTorqueRegressor:
     def num_parameters(self) -> int:
         return len(self._columns)
 
+    @property
+    def plant(self) -> MultibodyPlant:
+        return self._plant
+
+    @property
+    def bodies(self) -> list:
+        """The moving bodies, in the order of their parameter blocks."""
+        return list(self._bodies)
+
+    @property
+    def joints(self) -> list:
+        """The joints with degrees of freedom, in the order of their damping."""
+        return list(self._joints)
+
+    @property
+    def columns(self) -> np.ndarray:
+        """Columns of the full regressor that this one keeps (all for full)."""
+        return self._columns.copy()
+
     def calc(self, q: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
         """Returns Y(q, v, vd), shape (n, num_parameters)."""
         return self._calc_full(q, v, vd)[:, self._columns]
