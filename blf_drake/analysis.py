@@ -25,6 +25,7 @@ REPORT_KEYS = (
     "violated",
     "first_violation_time",
     "final_abs_e",
+    "rms_e",
     "max_abs_tau",
     "theta_hat_final",
     "V_initial",
@@ -102,34 +103,68 @@ def theorem_check(
     }
 
 
-def design_report(
-    result: SimulationResult, design: GainDesign, gains: ControlGains
-) -> dict:
-    """The metrics of one run, keyed as in :data:`REPORT_KEYS`.
+def run_metrics(result: SimulationResult, Delta: np.ndarray) -> dict:
+    """The metrics of a run that need no controller model, keyed as in
+    :data:`REPORT_KEYS` (all but ``certified_e_bound`` and
+    ``gain_condition_holds``).
 
-    The run must have logged at least its initial sample (every run that
-    started does: the loggers publish at t = 0).
+    ``rms_e`` is √(mean of e_i²) over the logged samples, per joint (over the
+    part that ran, for a run stopped early). The run must have logged at
+    least its initial sample (every run that started does: the loggers
+    publish at t = 0).
     """
     if len(result.t) == 0:
         raise ValueError("the run has no logged samples (was it logged?)")
     e = tracking_error_of(result)
-    ratio = np.abs(e) / design.Delta
-    bound = design.certified_bound(result.V_initial)
+    ratio = np.abs(e) / Delta
     return {
         "max_abs_e_over_delta": ratio.max(axis=0).tolist(),
         "violated": result.first_violation_time is not None
         or bool(np.any(ratio >= 1.0)),
         "first_violation_time": result.first_violation_time,
         "final_abs_e": np.abs(e[-1]).tolist(),
+        "rms_e": np.sqrt(np.mean(e**2, axis=0)).tolist(),
         "max_abs_tau": np.abs(result.tau).max(axis=0).tolist(),
         "theta_hat_final": result.theta_hat[-1].tolist(),
         "V_initial": result.V_initial,
         "V_final": None if result.V is None else float(result.V[-1]),
         "max_Vdot": None if result.Vdot is None else float(result.Vdot.max()),
-        "certified_e_bound": None if bound is None else bound.tolist(),
-        "gain_condition_holds": gain_condition_holds(design, gains),
         "steps": int(result.steps),
         "wall_time_s": float(result.wall_time_s),
         "status": result.status,
         "message": result.message,
     }
+
+
+def _in_contract_order(report: dict) -> dict:
+    return {key: report[key] for key in REPORT_KEYS}
+
+
+def design_report(
+    result: SimulationResult, design: GainDesign, gains: ControlGains
+) -> dict:
+    """The metrics of one run, keyed as in :data:`REPORT_KEYS`.
+
+    See :func:`run_metrics`; ``certified_e_bound`` is the design's bound from
+    V(0), ``gain_condition_holds`` the theorem's gain condition.
+    """
+    report = run_metrics(result, design.Delta)
+    bound = design.certified_bound(result.V_initial)
+    report["certified_e_bound"] = None if bound is None else bound.tolist()
+    report["gain_condition_holds"] = gain_condition_holds(design, gains)
+    return _in_contract_order(report)
+
+
+def baseline_report(result: SimulationResult) -> dict:
+    """The metrics of a baseline's run, keyed as in :data:`REPORT_KEYS`.
+
+    A baseline has no certified bound and no gain condition of the theorem:
+    ``certified_e_bound`` and ``gain_condition_holds`` are None. ``V_*``
+    and ``max_Vdot`` are those of the baseline's own Lyapunov function where
+    it has one (Slotine–Li), else None; ``theta_hat_final`` is its estimate,
+    or the constant θ of its model.
+    """
+    report = run_metrics(result, result.Delta)
+    report["certified_e_bound"] = None
+    report["gain_condition_holds"] = None
+    return _in_contract_order(report)

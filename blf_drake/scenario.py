@@ -22,11 +22,26 @@ from pydrake.common.yaml import yaml_load_data, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-from blf_drake.analysis import design_report, theorem_check
+from blf_drake import baselines, sampled
+from blf_drake.analysis import baseline_report, design_report, theorem_check
 from blf_drake.barriers import GAIN_DESIGNS, GainDesign, make_gain_design
+from blf_drake.baselines import (
+    BASELINES,
+    BarrierFilterGains,
+    ComputedTorqueGains,
+    SlotineLiGains,
+)
 from blf_drake.bounds import RhoEstimate, estimate_rho
 from blf_drake.control_law import ControlGains, check_vector
-from blf_drake.diagram import ClosedLoop, MakeArmPlant, MakeClosedLoop, MakeRegressor
+from blf_drake.controller import ConstrainedAdaptiveController
+from blf_drake.diagram import (
+    ClosedLoop,
+    ConnectClosedLoop,
+    MakeArmPlant,
+    MakeClosedLoop,
+    MakeRegressor,
+)
+from blf_drake.faults import Faults, FaultyController, replay_lyapunov
 from blf_drake.simulation import IntegratorSettings, Simulate, SimulationResult
 from blf_drake.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
 
@@ -61,7 +76,35 @@ class InitialStateConfig:
 
 @dataclasses.dataclass
 class DesignConfig:
+    """The gains of one design; which keys apply depends on the design.
+
+    ``log``, ``tan``, ``const``: ``k``. ``idc_exact``, ``idc_nominal``
+    (computed torque): ``kp``, ``kd`` and optionally ``ki``. ``slotine_li``:
+    ``Lambda``, ``K`` (its Γ is ``controller.Gamma``). ``cbf_qp``: ``kp``,
+    ``kd`` of its nominal law, ``cbf_poles`` [p1, p2] > 0 and ``cbf_margin``
+    in (0, 1]. See :mod:`blf_drake.baselines`.
+    """
+
     k: list[float] = dataclasses.field(default_factory=list)
+    kp: list[float] = dataclasses.field(default_factory=list)
+    kd: list[float] = dataclasses.field(default_factory=list)
+    ki: list[float] = dataclasses.field(default_factory=list)
+    Lambda: list[float] = dataclasses.field(default_factory=list)
+    K: list[float] = dataclasses.field(default_factory=list)
+    cbf_poles: list[float] = dataclasses.field(default_factory=list)
+    cbf_margin: float = 1.0
+
+
+#: The keys of DesignConfig each design uses (others must keep their default).
+DESIGN_KEYS = {
+    **{name: ("k",) for name in GAIN_DESIGNS},
+    "idc_exact": ("kp", "kd", "ki"),
+    "idc_nominal": ("kp", "kd", "ki"),
+    "slotine_li": ("Lambda", "K"),
+    "cbf_qp": ("kp", "kd", "cbf_poles", "cbf_margin"),
+}
+#: The model scale of ``idc_nominal`` and ``cbf_qp`` where theta_hat0_scale is 0.
+NOMINAL_FALLBACK_SCALE = 0.5
 
 
 @dataclasses.dataclass
@@ -81,6 +124,9 @@ class ControllerConfig:
     rho: str = ""
     rho_r_max: float = 1.0
     rho_margin: float = 1.5
+    #: Seconds between samples of a digital controller (τ held in between,
+    #: θ̂ updated at the samples); 0: the continuous-time law.
+    sample_period: float = 0.0
 
 
 @dataclasses.dataclass
@@ -91,6 +137,37 @@ class SimulatorSettingsConfig:
     accuracy: float = 1e-6
     max_step_size: float = 1e-3
     error_control: bool = True
+
+
+@dataclasses.dataclass
+class FaultsConfig:
+    """Optional; the defaults are no fault. See :mod:`blf_drake.faults`.
+
+    ``torque_limit``: |τ_i| ≤ limit_i (one per joint; empty: none).
+    ``noise_q``, ``noise_v``: standard deviations of Gaussian noise on the
+    measured q [rad] and v [rad/s], a new sample every ``noise_period`` s,
+    drawn from stream ``noise_seed``.
+    """
+
+    torque_limit: list[float] = dataclasses.field(default_factory=list)
+    noise_q: float = 0.0
+    noise_v: float = 0.0
+    noise_period: float = 1e-3
+    noise_seed: int = 0
+
+
+@dataclasses.dataclass
+class SweepConfig:
+    """Optional: what each run of a Monte Carlo sweep draws (uniformly).
+
+    ``initial_error``: e_i(0) drawn in ±initial_error · Δ_i (a fraction, in
+    [0, 1); 0: the file's initial state). ``theta_hat0_scale``: [low, high]
+    for θ̂(0) = scale θ (empty: the file's). With noise, every run draws its
+    own noise stream. See :mod:`blf_drake.sweep`.
+    """
+
+    initial_error: float = 0.0
+    theta_hat0_scale: list[float] = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass
@@ -107,6 +184,8 @@ class Scenario:
     simulator: SimulatorSettingsConfig = dataclasses.field(
         default_factory=SimulatorSettingsConfig
     )
+    faults: FaultsConfig = dataclasses.field(default_factory=FaultsConfig)
+    sweep: SweepConfig = dataclasses.field(default_factory=SweepConfig)
     #: Where the scenario came from (not a YAML key).
     name: str = dataclasses.field(default="", metadata={"yaml": False})
 
@@ -248,6 +327,21 @@ class PreparedScenario:
     plant: MultibodyPlant | None = None
     #: How ρ1, ρ2 were estimated, for ``rho: auto``.
     rho_estimate: RhoEstimate | None = None
+    #: The gains of the baseline designs (those not in ``designs``).
+    baselines: dict[str, typing.Any] = dataclasses.field(default_factory=dict)
+    #: controller.Delta.
+    Delta: np.ndarray | None = None
+    #: controller.sample_period (0: continuous time).
+    sample_period: float = 0.0
+    #: Per design, a note for its report (e.g. the nominal model's fallback).
+    notes: dict[str, str] = dataclasses.field(default_factory=dict)
+    #: Measurement noise and torque limits (none by default).
+    faults: Faults = dataclasses.field(default_factory=Faults)
+
+    @property
+    def design_names(self) -> list[str]:
+        """Every design, gain designs and baselines, in the scenario's order."""
+        return list(self.scenario.controller.designs)
 
 
 def _checked(check, *args, **kwargs):
@@ -278,14 +372,7 @@ def prepare(scenario: Scenario) -> PreparedScenario:
             f"regressor = '{s.regressor}': choose one of {', '.join(REGRESSORS)}"
         )
     c = s.controller
-    if not c.designs:
-        raise ScenarioError("controller.designs is empty: list at least one design")
-    for name in c.designs:
-        if name not in GAIN_DESIGNS:
-            raise ScenarioError(
-                f"controller.designs.{name}: unknown design '{name}' (choose from "
-                f"{', '.join(GAIN_DESIGNS)})"
-            )
+    _check_design_names(c)
     sim = s.simulator
     _number("simulator.accuracy", sim.accuracy, positive=True)
     _number("simulator.max_step_size", sim.max_step_size, positive=True)
@@ -344,7 +431,9 @@ def prepare(scenario: Scenario) -> PreparedScenario:
             name, vector(f"controller.designs.{name}.k", d.k, n), Delta
         )
         for name, d in c.designs.items()
+        if name in GAIN_DESIGNS
     }
+    baseline_gains, notes = _prepare_baselines(c, n, gains, s.theta_hat0_scale, vector)
     e0 = trajectory.Eval(0.0)[0] - q0
     for i in range(n):
         if abs(e0[i]) >= Delta[i]:
@@ -359,8 +448,129 @@ def prepare(scenario: Scenario) -> PreparedScenario:
         error_control=sim.error_control,
     )
     return PreparedScenario(
-        s, trajectory, gains, designs, integrator, q0, v0, plant, rho_estimate
+        s,
+        trajectory,
+        gains,
+        designs,
+        integrator,
+        q0,
+        v0,
+        plant,
+        rho_estimate,
+        baselines=baseline_gains,
+        Delta=Delta,
+        sample_period=_sample_period(c),
+        notes=notes,
+        faults=_prepare_faults(s.faults, n, vector),
     )
+
+
+def _prepare_faults(f: FaultsConfig, n: int, vector) -> Faults:
+    for key in ("noise_q", "noise_v"):
+        if _number(f"faults.{key}", getattr(f, key)) < 0:
+            raise ScenarioError(f"faults.{key} = {getattr(f, key)}: must be >= 0")
+    period = _number("faults.noise_period", f.noise_period, positive=True)
+    limit = (
+        () if not f.torque_limit else vector("faults.torque_limit", f.torque_limit, n)
+    )
+    return Faults(
+        noise_q=float(f.noise_q),
+        noise_v=float(f.noise_v),
+        noise_period=period,
+        noise_seed=int(f.noise_seed),
+        torque_limit=tuple(float(x) for x in limit),
+    )
+
+
+def _check_design_names(c: ControllerConfig) -> None:
+    if not c.designs:
+        raise ScenarioError("controller.designs is empty: list at least one design")
+    known = (*GAIN_DESIGNS, *BASELINES)
+    for name, d in c.designs.items():
+        if name not in known:
+            raise ScenarioError(
+                f"controller.designs.{name}: unknown design '{name}' (choose from "
+                f"{', '.join(known)})"
+            )
+        default = DesignConfig()
+        for key in _yaml_fields(DesignConfig):
+            value = getattr(d, key)
+            if key not in DESIGN_KEYS[name] and value != getattr(default, key):
+                raise ScenarioError(
+                    f"controller.designs.{name}.{key} = {value}: not a key of design "
+                    f"'{name}' (its keys: {', '.join(DESIGN_KEYS[name])})"
+                )
+
+
+def _sample_period(c: ControllerConfig) -> float:
+    period = _number("controller.sample_period", c.sample_period)
+    if period < 0:
+        raise ScenarioError(
+            f"controller.sample_period = {period}: must be >= 0 (0: continuous time)"
+        )
+    return period
+
+
+def nominal_model_scale(theta_hat0_scale: float) -> tuple[float, str]:
+    """The scale of the wrong model of ``idc_nominal`` and ``cbf_qp``, and a note.
+
+    The model is the arm with inertial parameters and damping × theta_hat0_scale
+    (θ̂(0) of the adaptive designs); at scale 0 that model has no mass, so
+    :data:`NOMINAL_FALLBACK_SCALE` is used instead and the note says so.
+    """
+    if theta_hat0_scale > 0:
+        return theta_hat0_scale, ""
+    if theta_hat0_scale == 0:
+        return NOMINAL_FALLBACK_SCALE, (
+            f"theta_hat0_scale = 0 would make a massless model: this design's "
+            f"model has {NOMINAL_FALLBACK_SCALE:g} x the true inertial parameters "
+            "and damping instead"
+        )
+    raise ScenarioError(
+        f"theta_hat0_scale = {theta_hat0_scale}: idc_nominal and cbf_qp need a "
+        "model scale > 0"
+    )
+
+
+def _prepare_baselines(
+    c: ControllerConfig, n: int, gains: ControlGains, theta_hat0_scale: float, vector
+) -> tuple[dict[str, typing.Any], dict[str, str]]:
+    """The gains of every baseline design listed, checked; notes per design."""
+    result: dict[str, typing.Any] = {}
+    notes: dict[str, str] = {}
+    for name, d in c.designs.items():
+        if name not in BASELINES:
+            continue
+        where = f"controller.designs.{name}"
+
+        def gain(key, value, size=n, where=where, **kw):
+            return vector(f"{where}.{key}", value, size, **kw)
+
+        if name == "slotine_li":
+            result[name] = SlotineLiGains(
+                gain("Lambda", d.Lambda), gain("K", d.K), gains.Gamma
+            )
+            continue
+        scale = 1.0
+        if name in ("idc_nominal", "cbf_qp"):
+            scale, notes[name] = nominal_model_scale(theta_hat0_scale)
+        kp, kd = gain("kp", d.kp), gain("kd", d.kd)
+        if name == "cbf_qp":
+            margin = _number(f"{where}.cbf_margin", d.cbf_margin, positive=True)
+            if margin > 1.0:
+                raise ScenarioError(f"{where}.cbf_margin = {margin}: must be <= 1")
+            poles = gain("cbf_poles", d.cbf_poles, 2)
+            result[name] = BarrierFilterGains(
+                kp, kd, (float(poles[0]), float(poles[1])), margin, scale
+            )
+            continue
+        ki = (
+            np.zeros(n)
+            if not d.ki
+            else gain("ki", d.ki, positive=False, nonnegative=True)
+        )
+        result[name] = ComputedTorqueGains(kp, kd, ki, scale)
+    return result, notes
 
 
 def _make_trajectory(t: TrajectoryConfig, n: int, vector):
@@ -402,6 +612,12 @@ def _make_trajectory(t: TrajectoryConfig, n: int, vector):
 
 def build_loop(prepared: PreparedScenario, design: str, **kwargs) -> ClosedLoop:
     """The closed loop of one design of a prepared scenario."""
+    if (
+        design in prepared.baselines
+        or prepared.sample_period > 0
+        or prepared.faults.active
+    ):
+        return _build_other_loop(prepared, design, **kwargs)
     s = prepared.scenario
     return MakeClosedLoop(
         s.arm,
@@ -414,13 +630,135 @@ def build_loop(prepared: PreparedScenario, design: str, **kwargs) -> ClosedLoop:
     )
 
 
+def _build_other_loop(
+    prepared: PreparedScenario,
+    design: str,
+    *,
+    log_period: float | None = 1e-3,
+    meshcat=None,
+    desired_regressor=None,
+) -> ClosedLoop:
+    """A baseline's loop, or any design's with a sampled controller or faults.
+
+    ``desired_regressor`` (t ↦ Yd(t)) is for the paper's designs only.
+    """
+    s = prepared.scenario
+    builder = DiagramBuilder()
+    plant = MakeArmPlant(builder, s.arm)
+    regressor = MakeRegressor(plant, s.regressor)
+    theta_hat0 = s.theta_hat0_scale * regressor.parameters(plant.CreateDefaultContext())
+    controller = _make_controller(
+        prepared, design, plant, regressor, theta_hat0, desired_regressor
+    )
+    if prepared.faults.active:
+        controller = FaultyController(controller, prepared.faults)
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+
+        MeshcatVisualizer.AddToBuilder(
+            builder,
+            builder.GetSubsystemByName("scene_graph"),
+            meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration),
+        )
+    gain_design = prepared.designs.get(design)
+    return ConnectClosedLoop(
+        builder,
+        plant,
+        controller,
+        prepared.trajectory,
+        log_period=log_period,
+        log_analysis=gain_design is not None,
+        name=design,
+        Delta=prepared.Delta,
+        stop_at_barrier=gain_design is not None and gain_design.constrains_error,
+    )
+
+
+def _make_controller(
+    prepared: PreparedScenario,
+    design: str,
+    plant,
+    regressor,
+    theta_hat0,
+    desired_regressor=None,
+):
+    """The controller of ``design``, sampled if the scenario says so."""
+    period = prepared.sample_period
+    if design in prepared.designs:
+        args = (plant, regressor, prepared.designs[design], prepared.gains, theta_hat0)
+        table = {"desired_regressor": desired_regressor}
+        if period > 0:
+            return sampled.SampledConstrainedAdaptiveController(*args, period, **table)
+        return ConstrainedAdaptiveController(*args, **table)
+    if desired_regressor is not None:
+        raise ValueError(f"design '{design}': desired_regressor is for log, tan, const")
+    gains = prepared.baselines[design]
+    if design == "slotine_li" and period > 0:
+        return sampled.SampledSlotineLiController(
+            plant, regressor, gains, theta_hat0, period
+        )
+    controller = baselines.MakeBaselineController(
+        design, plant, regressor, gains, Delta=prepared.Delta, theta_hat0=theta_hat0
+    )
+    return (
+        sampled.SampledTorqueController(controller, period)
+        if period > 0
+        else controller
+    )
+
+
+def _report_baseline(prepared: PreparedScenario, result: SimulationResult) -> dict:
+    report = baseline_report(result)
+    notes = (
+        prepared.notes.get(result.design, ""),
+        _sampling_note(prepared, False),
+        _faults_note(prepared, result.V is not None),
+    )
+    report["message"] = "; ".join(m for m in (report["message"], *notes) if m)
+    return report
+
+
+def _sampling_note(prepared: PreparedScenario, theorem: bool) -> str:
+    if prepared.sample_period <= 0:
+        return ""
+    note = f"controller sampled every {prepared.sample_period:g} s (zero-order hold)"
+    if theorem:
+        note += ": the theorem is for the continuous-time law and does not cover it"
+    return note
+
+
+def _faults_note(prepared: PreparedScenario, lyapunov: bool = True) -> str:
+    f = prepared.faults
+    if not f.active:
+        return ""
+    parts = []
+    if f.torque_limit:
+        parts.append(f"torque limits {list(f.torque_limit)} N·m")
+    if f.noisy:
+        parts.append(
+            f"measurement noise σ_q = {f.noise_q:g}, σ_v = {f.noise_v:g} "
+            f"(seed {f.noise_seed})"
+        )
+    note = "faults: " + ", ".join(parts)
+    if lyapunov:
+        note += "; V and V̇ along the true state with the applied τ"
+    return note
+
+
 def report_design(prepared: PreparedScenario, result: SimulationResult) -> dict:
     """The JSON report of one run: metrics, and the theorem checked on it.
 
     Where the theorem's conditions did not hold on the run, the message says
     so plainly: V̇ ≤ 0 and the certified bound are then not guaranteed.
+    A baseline's report has the same keys, with ``certified_e_bound`` and
+    ``gain_condition_holds`` None (no such certificate).
     """
+    if result.design in prepared.baselines:
+        return _report_baseline(prepared, result)
     report = design_report(result, prepared.designs[result.design], prepared.gains)
+    notes = (_sampling_note(prepared, True), _faults_note(prepared))
+    report["message"] = "; ".join(m for m in (report["message"], *notes) if m)
     if result.Vdot is None or prepared.plant is None:
         return report
     check = theorem_check(result, prepared.plant, prepared.trajectory, prepared.gains)
@@ -445,10 +783,32 @@ def run_design(
 ) -> SimulationResult:
     """Simulates one design of the scenario (``duration`` overrides the file's)."""
     s = prepared.scenario
-    return Simulate(
-        build_loop(prepared, design),
+    loop = build_loop(prepared, design)
+    result = Simulate(
+        loop,
         s.duration if duration is None else duration,
         prepared.q0,
         prepared.v0,
         prepared.integrator,
     )
+    complete_analysis(prepared, loop, result)
+    return result
+
+
+def complete_analysis(
+    prepared: PreparedScenario, loop: ClosedLoop, result: SimulationResult
+) -> None:
+    """Fills in V and V̇ of a run where the loop's loggers could not.
+
+    Slotine–Li's analysis ports are not logged by ConnectClosedLoop, and
+    under faults the paper controller's own V̇ is at its measured state: V
+    and V̇ are then evaluated from the logs, along the true state with the
+    applied τ (:func:`baselines.fill_slotine_li_analysis`,
+    :func:`faults.replay_lyapunov`).
+    """
+    if not loop.loggers:
+        return
+    if result.design == "slotine_li":
+        baselines.fill_slotine_li_analysis(loop.controller, result, prepared.trajectory)
+    elif result.design in prepared.designs and prepared.faults.active:
+        replay_lyapunov(loop.controller.controller, result, prepared.trajectory)

@@ -27,6 +27,8 @@ CONTRACT_KEYS = {
     "status",
     "message",
 }
+# Keys added since, a compatible extension of the contract.
+ADDED_KEYS = {"rms_e"}
 THEOREM_KEYS = {
     "chi_bound_holds",
     "worst_chi_ratio",
@@ -48,7 +50,7 @@ def test_json_has_the_contract_keys(paper_json):
     assert list(paper_json["designs"]) == ["log", "tan", "const"]
     for report in paper_json["designs"].values():
         assert CONTRACT_KEYS <= set(report)
-        assert set(report) - CONTRACT_KEYS <= THEOREM_KEYS
+        assert set(report) - CONTRACT_KEYS <= THEOREM_KEYS | ADDED_KEYS
 
 
 def test_json_values_have_the_contract_types(paper_json):

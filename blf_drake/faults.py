@@ -1,0 +1,262 @@
+"""What a real robot adds to the model: measurement noise and torque limits.
+
+(A different true arm — its parameters scaled, or a payload picked up at a
+given time — is a change of the plant's parameters in the simulation's
+context: :func:`blf_drake.baselines.scale_parameters` and
+:func:`add_payload` make it, given a root context to change, see the note
+at :func:`add_payload`.)
+
+:class:`FaultyController` wraps any controller with the four ports:
+
+- measurement noise: the controller reads x̃ = x + w, w = (w_q, w_v)
+  Gaussian, zero-mean, standard deviations ``noise_q`` (every q_i) and
+  ``noise_v`` (every v_i), a new sample every ``noise_period`` held in
+  between (:class:`MeasurementNoise`);
+- torque limits: the plant receives sat(τ), |sat(τ)_i| ≤ ``torque_limit_i``
+  (Drake's ``Saturation``).
+
+The loggers of the closed loop see the plant's true state and the applied
+(saturated) τ; the controller's own analysis ports (e, r, V, V̇) are
+computed from what it measures and the τ it asks for.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import RigidBody, SpatialInertia, UnitInertia
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    Diagram,
+    DiagramBuilder,
+    DiscreteValues,
+    LeafSystem,
+    System,
+)
+from pydrake.systems.primitives import Adder, Saturation
+
+from blf_drake.control_law import check_vector
+from blf_drake.sampled import check_period
+
+_INPUTS = ("estimated_state", "desired_state", "desired_acceleration")
+
+
+@dataclasses.dataclass(frozen=True)
+class Faults:
+    """Noise and torque limits; the defaults are no fault at all."""
+
+    noise_q: float = 0.0
+    noise_v: float = 0.0
+    noise_period: float = 1e-3
+    noise_seed: int = 0
+    #: Per joint, > 0; empty: no limit.
+    torque_limit: tuple[float, ...] = ()
+
+    @property
+    def noisy(self) -> bool:
+        return self.noise_q > 0 or self.noise_v > 0
+
+    @property
+    def active(self) -> bool:
+        return self.noisy or bool(self.torque_limit)
+
+
+def noise_sample(n: int, noise_q: float, noise_v: float, seed: int, k: int):
+    """w_k = (σ_q z_q, σ_v z_v), z ~ N(0, I), the k-th sample of stream ``seed``.
+
+    Drawn from ``numpy.random.default_rng([seed, k])``: a function of
+    (seed, k) only, so the same in any process and for any run length.
+    """
+    z = np.random.default_rng([seed, k]).standard_normal(2 * n)
+    return z * np.r_[np.full(n, noise_q), np.full(n, noise_v)]
+
+
+class MeasurementNoise(LeafSystem):
+    """Outputs w(t) = w_k for k T ≤ t < (k + 1) T (:func:`noise_sample`).
+
+    .. pydrake_system::
+
+        name: MeasurementNoise
+        output_ports:
+        - noise
+    """
+
+    def __init__(self, n: int, faults: Faults):
+        super().__init__()
+        self._n, self._faults = n, faults
+        self._period = check_period(faults.noise_period)
+        self.DeclareDiscreteState(self.Sample(0))
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._Update)
+        self.DeclareVectorOutputPort(
+            "noise",
+            BasicVector(2 * n),
+            lambda c, out: out.SetFromVector(c.get_discrete_state(0).get_value()),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
+
+    def Sample(self, k: int) -> np.ndarray:
+        f = self._faults
+        return noise_sample(self._n, f.noise_q, f.noise_v, f.noise_seed, k)
+
+    def _Update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        # The event at t_k sets the sample held on [t_k, t_k+1).
+        discrete_state.set_value(
+            0, self.Sample(round(context.get_time() / self._period))
+        )
+
+
+class FaultyController(Diagram):
+    """``controller`` reading a noisy state and driving through torque limits.
+
+    .. pydrake_system::
+
+        name: FaultyController
+        input_ports:
+        - estimated_state
+        - desired_state
+        - desired_acceleration
+        output_ports:
+        - generalized_force
+        - (every other output port of the controller, by its name)
+
+    Other attributes (``LyapunovAt``, ``gains``, ``CalcLyapunovValue``…)
+    are the wrapped controller's; ``CalcLyapunovValue`` takes this
+    diagram's context.
+    """
+
+    def __init__(self, controller: System, faults: Faults):
+        super().__init__()
+        builder = DiagramBuilder()
+        self._controller = builder.AddNamedSystem("controller", controller)
+        n = controller.GetInputPort("desired_acceleration").size()
+        for name in _INPUTS[1:]:
+            builder.ExportInput(controller.GetInputPort(name), name)
+        if faults.noisy:
+            noise = builder.AddNamedSystem(
+                "measurement_noise", MeasurementNoise(n, faults)
+            )
+            adder = builder.AddNamedSystem("noisy_state", Adder(2, 2 * n))
+            builder.Connect(noise.GetOutputPort("noise"), adder.get_input_port(1))
+            builder.Connect(
+                adder.get_output_port(), controller.GetInputPort("estimated_state")
+            )
+            builder.ExportInput(adder.get_input_port(0), "estimated_state")
+        else:
+            builder.ExportInput(
+                controller.GetInputPort("estimated_state"), "estimated_state"
+            )
+        torque = controller.GetOutputPort("generalized_force")
+        if faults.torque_limit:
+            limit = check_vector("torque_limit", faults.torque_limit, n)
+            saturation = builder.AddNamedSystem(
+                "torque_limit", Saturation(-limit, limit)
+            )
+            builder.Connect(torque, saturation.get_input_port())
+            torque = saturation.get_output_port()
+        builder.ExportOutput(torque, "generalized_force")
+        for i in range(controller.num_output_ports()):
+            port = controller.get_output_port(i)
+            if port.get_name() != "generalized_force":
+                builder.ExportOutput(port, port.get_name())
+        builder.BuildInto(self)
+
+    @property
+    def controller(self) -> System:
+        return self._controller
+
+    def __getattr__(self, name: str):
+        # Only for names this diagram lacks: the wrapped controller's.
+        if name.startswith("_"):
+            raise AttributeError(name)
+        attribute = getattr(self._controller, name)
+        if name == "CalcLyapunovValue":  # V at the (noisy) input, for V(0)
+            return lambda context: attribute(
+                self.GetSubsystemContext(self._controller, context)
+            )
+        return attribute
+
+
+def replay_lyapunov(controller: System, result, trajectory) -> None:
+    """Sets ``result.V`` and ``result.Vdot`` along the true state, applied τ.
+
+    Under faults the controller's own ``lyapunov_rate`` is taken at its
+    measured state and with the τ it asked for. Here each logged sample
+    (true q, v; logged θ̂; applied τ) is replayed through the controller at
+    a context of its own: V is its ``lyapunov_value`` there, and
+
+        V̇ = lyapunov_rate + rᵀ (τ_law − τ_applied),
+
+    since V̇ depends on τ only through rᵀ M ṙ = rᵀ (… − τ). For a sampled
+    controller the held τ is set to the applied one (the correction is 0).
+    θ̂' is the law's at the true state: exact for torque limits, and with
+    noise it omits the estimate's response to the noise. ``controller`` is
+    a paper controller (continuous or sampled), not wrapped.
+    """
+    if len(result.t) == 0:
+        return
+    context = controller.CreateDefaultContext()
+    ports = {
+        name: controller.GetInputPort(name)
+        for name in ("estimated_state", "desired_state", "desired_acceleration")
+    }
+    sampled = controller.num_discrete_state_groups() > 0
+    V, Vdot = [], []
+    for k, t in enumerate(result.t):
+        context.SetTime(t)
+        ports["estimated_state"].FixValue(context, np.r_[result.q[k], result.v[k]])
+        ports["desired_state"].FixValue(context, np.r_[result.qd[k], result.qd_dot[k]])
+        ports["desired_acceleration"].FixValue(context, trajectory.Eval(t)[2])
+        if sampled:
+            context.SetDiscreteState(0, result.theta_hat[k])
+            context.SetDiscreteState(1, result.tau[k])
+        else:
+            context.SetContinuousState(result.theta_hat[k])
+        rate = controller.GetOutputPort("lyapunov_rate").Eval(context)[0]
+        r = controller.GetOutputPort("filtered_error").Eval(context)
+        tau_law = controller.GetOutputPort("generalized_force").Eval(context)
+        V.append(controller.GetOutputPort("lyapunov_value").Eval(context)[0])
+        Vdot.append(rate + r @ (tau_law - result.tau[k]))
+    result.V = np.array(V)
+    result.Vdot = np.array(Vdot)
+
+
+def add_payload(
+    plant: MultibodyPlant,
+    context: Context,
+    body: RigidBody,
+    mass: float,
+    p_BoP_B: np.ndarray,
+) -> None:
+    """Adds a point mass ``mass`` at P (p_BoP_B, in body B's frame) to B in ``context``.
+
+    The combined inertia about Bo: m = m_B + m_P, m c = m_B c_B + m_P p,
+    m G = m_B G_B + m_P (|p|² I − p pᵀ) (unit inertias about Bo).
+
+    Note: :func:`blf_drake.simulation.Simulate` has no hook yet to change
+    the plant's context at a given time, so neither this nor a scaled true
+    arm is a scenario key yet; with one (e.g. ``plant_changes=[(t, f)]``,
+    f(plant, plant_context) applied after ``AdvanceTo(t)``), a payload at
+    time t is ``(t, lambda plant, c: add_payload(plant, c, body, m, p))``.
+    """
+    if not (np.isfinite(mass) and mass >= 0):
+        raise ValueError(f"payload mass = {mass}: must be >= 0")
+    p = np.asarray(p_BoP_B, dtype=float)
+    M_BBo_B = body.CalcSpatialInertiaInBodyFrame(context)
+    m_B = M_BBo_B.get_mass()
+    m = m_B + mass
+    com = (m_B * M_BBo_B.get_com() + mass * p) / m
+    G = (
+        m_B * M_BBo_B.get_unit_inertia().CopyToFullMatrix3()
+        + mass * (p @ p * np.eye(3) - np.outer(p, p))
+    ) / m
+    body.SetSpatialInertiaInBodyFrame(
+        context,
+        SpatialInertia(
+            m,
+            com,
+            UnitInertia(G[0, 0], G[1, 1], G[2, 2], G[0, 1], G[0, 2], G[1, 2]),
+        ),
+    )

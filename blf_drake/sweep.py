@@ -1,0 +1,413 @@
+"""Robustness studies over many runs: the largest sampling period, Monte Carlo.
+
+:func:`largest_sample_period` finds, for one design of a scenario, the
+largest controller sample period T at which |e_i| < Δ_i still holds over the
+run: a geometric scan T = T0, 2 T0, 4 T0, … up to the first failure, then
+bisection (in log T) of the last bracket. "Holds" is judged by the
+simulator's monitor at every accepted step, and a run stops at its first
+violation; with ``criterion='lyapunov'`` the Lyapunov decrease must hold
+at every logged sample as well. Nothing guarantees that holding is
+monotone in T: the result is one bracket [holds at T_lo, fails at T_hi],
+found from below.
+
+:func:`run_sweep` runs a scenario many times with seeded perturbations
+(:mod:`blf_drake.faults`), on any ``concurrent.futures.Executor``, writing
+one JSON line per run as runs finish; see its docstring.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import traceback
+from collections.abc import Callable, Iterable
+from concurrent.futures import Executor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+from blf_drake.scenario import (
+    PreparedScenario,
+    Scenario,
+    ScenarioError,
+    build_loop,
+    complete_analysis,
+    prepare,
+    report_design,
+    run_design,
+)
+from blf_drake.simulation import Simulate
+
+#: Slack of "V̇ ≤ 0" on a run's max V̇ (V̇ is exact up to rounding).
+VDOT_SLACK = 1e-9
+
+
+@dataclasses.dataclass
+class PeriodSearch:
+    """The outcome of :func:`largest_sample_period` for one design.
+
+    ``holds_continuous``: whether the bound held with the continuous-time law
+    (if not, no period is searched and both periods are None).
+    ``largest_holding``: the largest T tried at which it held (None if it
+    failed at the first T tried); ``smallest_failing``: the smallest T tried
+    above it at which it failed (None if it held up to ``limit``).
+    ``trials``: every (T, status) run, in order; T = 0 is continuous time.
+    """
+
+    design: str
+    holds_continuous: bool
+    largest_holding: float | None
+    smallest_failing: float | None
+    trials: list[tuple[float, str]]
+
+
+def bracket_threshold(
+    holds: Callable[[float], bool],
+    start: float,
+    limit: float,
+    rel_tol: float,
+) -> tuple[float | None, float | None]:
+    """(T_lo, T_hi): ``holds(T_lo)``, not ``holds(T_hi)``, T_hi ≤ T_lo (1 + rel_tol).
+
+    Scans T = start, 2 start, … (at most ``limit``) to the first failure,
+    then bisects the bracket geometrically. T_lo is None if ``holds(start)``
+    fails; T_hi is None if it holds up to ``limit``.
+    """
+    if not (0 < start <= limit) or not rel_tol > 0:
+        raise ValueError(
+            f"start = {start}, limit = {limit}, rel_tol = {rel_tol}: need "
+            "0 < start <= limit and rel_tol > 0"
+        )
+    lo, hi = None, None
+    T = start
+    while True:
+        if not holds(T):
+            hi = T
+            break
+        lo = T
+        if T >= limit:
+            return lo, None
+        T = min(2.0 * T, limit)
+    if lo is None:
+        return None, hi
+    while hi > lo * (1.0 + rel_tol):
+        mid = float(np.sqrt(lo * hi))
+        if holds(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo, hi
+
+
+#: What must hold for a sample period to pass (see :func:`run_with_period`).
+CRITERIA = ("bound", "lyapunov")
+
+
+def run_with_period(
+    prepared: PreparedScenario,
+    design: str,
+    period: float,
+    duration: float,
+    criterion: str = "bound",
+) -> str:
+    """Simulates ``design`` sampled every ``period`` (0: continuous): 'ok' or why not.
+
+    ``criterion='bound'``: |e_i| < Δ_i throughout; no logging, and the run
+    stops at the first |e_i| ≥ Δ_i ('barrier_crossed'), whatever the design.
+    ``'lyapunov'``: also the Lyapunov decrease at every logged sample — the
+    paper's V̇ ≤ −β‖x‖² for log, tan, const; V̇ ≤ 0 for slotine_li ('vdot'
+    if it fails); designs without a Lyapunov function are refused.
+    """
+    sampled = dataclasses.replace(prepared, sample_period=period)
+    if criterion == "bound":
+        loop = build_loop(sampled, design, log_period=None)
+        loop.stop_at_barrier = True
+        return Simulate(
+            loop, duration, prepared.q0, prepared.v0, prepared.integrator
+        ).status
+    if criterion != "lyapunov":
+        raise ValueError(f"criterion = '{criterion}': choose one of {CRITERIA}")
+    if design not in prepared.designs and design != "slotine_li":
+        raise ScenarioError(
+            f"design '{design}' has no Lyapunov function: use criterion 'bound'"
+        )
+    loop = build_loop(sampled, design)
+    loop.stop_at_barrier = True
+    result = Simulate(loop, duration, prepared.q0, prepared.v0, prepared.integrator)
+    if result.status != "ok":
+        return result.status
+    complete_analysis(sampled, loop, result)
+    report = report_design(sampled, result)
+    holds = report.get("vdot_bound_holds", report["max_Vdot"] <= VDOT_SLACK)
+    return "ok" if holds else "vdot"
+
+
+def largest_sample_period(
+    prepared: PreparedScenario,
+    design: str,
+    *,
+    start: float = 1e-3,
+    limit: float = 0.256,
+    rel_tol: float = 0.05,
+    duration: float | None = None,
+    criterion: str = "bound",
+    progress: Callable[[str, float, str], None] | None = None,
+) -> PeriodSearch:
+    """The largest sample period at which ``design`` keeps |e_i| < Δ_i.
+
+    See the module docstring; ``duration`` overrides the scenario's,
+    ``criterion`` is that of :func:`run_with_period`, and
+    ``progress(design, T, status)`` is called after every run.
+    """
+    duration = prepared.scenario.duration if duration is None else duration
+    trials: list[tuple[float, str]] = []
+
+    def run(period: float) -> bool:
+        status = run_with_period(prepared, design, period, duration, criterion)
+        trials.append((period, status))
+        if progress is not None:
+            progress(design, period, status)
+        return status == "ok"
+
+    if not run(0.0):
+        return PeriodSearch(design, False, None, None, trials)
+    lo, hi = bracket_threshold(run, start, limit, rel_tol)
+    return PeriodSearch(design, True, lo, hi, trials)
+
+
+# ------------------------------------------------------------- Monte Carlo
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepSettings:
+    """What identifies a sweep: its file's first line, checked on resume."""
+
+    scenario: str
+    seed: int
+    duration: float
+    designs: tuple[str, ...]
+
+
+def draw_run(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, dict]:
+    """Run ``run`` of the sweep: the scenario with its draws, and the draws.
+
+    A function of (scenario, seed, run) only, through
+    ``numpy.random.default_rng([seed, run])``, so every executor gives
+    every run the same draws. See :class:`blf_drake.scenario.SweepConfig`.
+    """
+    rng = np.random.default_rng([seed, run])
+    drawn = copy.deepcopy(scenario)
+    config = scenario.sweep
+    draws: dict = {}
+    if config.initial_error > 0:
+        if not config.initial_error < 1:
+            raise ScenarioError(
+                f"sweep.initial_error = {config.initial_error}: must be in [0, 1)"
+            )
+        prepared = prepare(scenario)
+        Delta = prepared.Delta
+        e0 = rng.uniform(-1.0, 1.0, Delta.size) * config.initial_error * Delta
+        qd0 = prepared.trajectory.Eval(0.0)[0]
+        drawn.initial_state.q = (qd0 - e0).tolist()
+        draws["e0"] = e0.tolist()
+    if config.theta_hat0_scale:
+        if len(config.theta_hat0_scale) != 2:
+            raise ScenarioError(
+                f"sweep.theta_hat0_scale = {config.theta_hat0_scale}: give [low, high]"
+            )
+        low, high = config.theta_hat0_scale
+        drawn.theta_hat0_scale = float(rng.uniform(low, high))
+        draws["theta_hat0_scale"] = drawn.theta_hat0_scale
+    noise_seed = int(rng.integers(2**31))
+    if scenario.faults.noise_q > 0 or scenario.faults.noise_v > 0:
+        drawn.faults.noise_seed = noise_seed
+        draws["noise_seed"] = noise_seed
+    return drawn, draws
+
+
+def run_one(scenario: Scenario, settings: SweepSettings, run: int, design: str):
+    """One (run, design) of a sweep as a JSON-ready record; never raises.
+
+    ``{"run", "design", "draws", "report"}``, or ``"error"`` (the reason)
+    instead of ``"report"`` if the run could not be set up or simulated.
+    """
+    record: dict = {"run": run, "design": design}
+    try:
+        drawn, record["draws"] = draw_run(scenario, settings.seed, run)
+        prepared = prepare(drawn)
+        result = run_design(prepared, design, settings.duration)
+        record["report"] = report_design(prepared, result)
+    except Exception as error:  # recorded, so that the sweep goes on
+        lines = traceback.format_exception_only(type(error), error)
+        record["error"] = lines[-1].strip()
+    return record
+
+
+def _read_records(path: Path, settings: SweepSettings) -> list[dict]:
+    """The records already in ``path`` (a sweep file), checking its header."""
+    if not path.exists():
+        return []
+    lines = path.read_text().splitlines()
+    if not lines:
+        return []
+    header = json.loads(lines[0])
+    mine = {"sweep": dataclasses.asdict(settings)}
+    mine["sweep"]["designs"] = list(settings.designs)
+    if header != mine:
+        raise ScenarioError(
+            f"{path}: holds another sweep ({header.get('sweep')}); "
+            "use another --json file or the same scenario, seed, duration, designs"
+        )
+    records = []
+    for line in lines[1:]:
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:  # a line cut short by a killed sweep
+            continue
+    return records
+
+
+def run_sweep(
+    scenario: Scenario,
+    runs: int,
+    *,
+    seed: int = 0,
+    duration: float | None = None,
+    designs: Iterable[str] | None = None,
+    executor: Executor | None = None,
+    path: Path | None = None,
+    progress: Callable[[dict], None] | None = None,
+) -> list[dict]:
+    """Runs ``runs`` seeded draws of every design; returns all records by run.
+
+    Each (run, design) is a task (:func:`run_one`) for ``executor`` (any
+    ``concurrent.futures.Executor``: a process pool, a thread pool, Dask's
+    ``Client.get_executor()``; None runs them here, one after another).
+    With ``path``, its first line identifies the sweep and every record is
+    appended as one JSON line as soon as its task finishes; records already
+    in the file are not run again (resuming a stopped sweep, or extending it
+    to more runs). The records depend on (scenario, seed, run, design)
+    only, not on the executor or the order tasks finish in (but
+    ``wall_time_s`` does).
+    """
+    prepared = prepare(scenario)  # checks the scenario once, before any task
+    draw_run(scenario, seed, 0)  # and its sweep section
+    names = tuple(prepared.design_names if designs is None else designs)
+    for name in names:
+        if name not in prepared.design_names:
+            raise ScenarioError(
+                f"design '{name}' is not in scenario {scenario.name} "
+                f"({', '.join(prepared.design_names)})"
+            )
+    if runs < 1:
+        raise ScenarioError(f"--runs = {runs}: must be >= 1")
+    settings = SweepSettings(
+        scenario.name,
+        int(seed),
+        float(scenario.duration if duration is None else duration),
+        names,
+    )
+    records = [] if path is None else _read_records(path, settings)
+    done = {(r["run"], r["design"]) for r in records}
+    tasks = [
+        (run, name) for run in range(runs) for name in names if (run, name) not in done
+    ]
+    out = None
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        new_file = not path.exists() or path.stat().st_size == 0
+        cut_short = not new_file and not path.read_bytes().endswith(b"\n")
+        out = path.open("a")
+        if cut_short:  # a killed sweep's last line: start a new one
+            out.write("\n")
+        if new_file:
+            header = {"sweep": dataclasses.asdict(settings)}
+            header["sweep"]["designs"] = list(names)
+            out.write(json.dumps(header) + "\n")
+            out.flush()
+
+    def keep(record: dict) -> None:
+        records.append(record)
+        if out is not None:
+            out.write(json.dumps(record) + "\n")
+            out.flush()
+        if progress is not None:
+            progress(record)
+
+    try:
+        if executor is None:
+            for run, name in tasks:
+                keep(run_one(scenario, settings, run, name))
+        else:
+            futures = {
+                executor.submit(run_one, scenario, settings, run, name): (run, name)
+                for run, name in tasks
+            }
+            for future in as_completed(futures):
+                run, name = futures[future]
+                try:
+                    keep(future.result())
+                except Exception as error:  # the worker itself died
+                    keep({"run": run, "design": name, "error": f"worker: {error!r}"})
+    finally:
+        if out is not None:
+            out.close()
+    wanted = set(names)
+    return sorted(
+        (r for r in records if r["run"] < runs and r["design"] in wanted),
+        key=lambda r: (r["run"], names.index(r["design"])),
+    )
+
+
+@dataclasses.dataclass
+class DesignSummary:
+    """Per design over a sweep's runs.
+
+    ``failures``: runs that could not be set up (no report) or whose
+    simulation failed (status 'failed'); their reasons are in the records.
+
+    ``violation_rate``: the fraction of reported runs with |e_i| ≥ Δ_i at
+    some time; ``worst_max_abs_e_over_delta``: the largest max |e_i|/Δ_i
+    over them; ``vdot_nonpositive_fraction``: the fraction of reported runs
+    with max V̇ ≤ 0 (None for a design without a Lyapunov function).
+    """
+
+    design: str
+    runs: int
+    failures: int
+    violation_rate: float | None
+    worst_max_abs_e_over_delta: float | None
+    vdot_nonpositive_fraction: float | None
+
+
+def summarize(records: list[dict], designs: Iterable[str]) -> list[DesignSummary]:
+    """One :class:`DesignSummary` per design, in the order of ``designs``."""
+    summaries = []
+    for name in designs:
+        mine = [r for r in records if r["design"] == name]
+        reports = [r["report"] for r in mine if "report" in r]
+        vdots = [r["max_Vdot"] for r in reports if r["max_Vdot"] is not None]
+        summaries.append(
+            DesignSummary(
+                design=name,
+                runs=len(mine),
+                failures=len(mine)
+                - len(reports)
+                + sum(r["status"] == "failed" for r in reports),
+                violation_rate=float(np.mean([r["violated"] for r in reports]))
+                if reports
+                else None,
+                worst_max_abs_e_over_delta=max(
+                    max(r["max_abs_e_over_delta"]) for r in reports
+                )
+                if reports
+                else None,
+                vdot_nonpositive_fraction=float(
+                    np.mean([v <= VDOT_SLACK for v in vdots])
+                )
+                if vdots
+                else None,
+            )
+        )
+    return summaries
