@@ -34,6 +34,7 @@ from blf_drake.baselines import (
 from blf_drake.bounds import RhoEstimate, estimate_rho
 from blf_drake.control_law import ControlGains, check_vector
 from blf_drake.controller import ConstrainedAdaptiveController
+from blf_drake.desired_regressor import DesiredRegressorTable
 from blf_drake.diagram import (
     ClosedLoop,
     ConnectClosedLoop,
@@ -46,6 +47,7 @@ from blf_drake.simulation import IntegratorSettings, Simulate, SimulationResult
 from blf_drake.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
 
 REGRESSORS = ("paper", "automatic", "automatic_base")
+DESIRED_REGRESSORS = ("table", "online")
 TRAJECTORY_KINDS = ("sine_ramp", "piecewise_polynomial")
 
 
@@ -137,6 +139,9 @@ class SimulatorSettingsConfig:
     accuracy: float = 1e-6
     max_step_size: float = 1e-3
     error_control: bool = True
+    #: 'table': Yd precomputed along the desired trajectory (cubic Hermite on
+    #: a 1 ms grid, ~1e-12 relative); 'online': Yd computed at every step.
+    desired_regressor: str = "table"
 
 
 @dataclasses.dataclass
@@ -338,6 +343,21 @@ class PreparedScenario:
     #: Measurement noise and torque limits (none by default).
     faults: Faults = dataclasses.field(default_factory=Faults)
 
+    #: Yd tables already built, by the duration they cover.
+    _tables: dict = dataclasses.field(default_factory=dict, repr=False)
+
+    def desired_regressor(self, duration: float) -> DesiredRegressorTable | None:
+        """The Yd table for runs up to ``duration`` (None in online mode)."""
+        if self.scenario.simulator.desired_regressor != "table":
+            return None
+        for covered, table in self._tables.items():
+            if covered >= duration:
+                return table
+        regressor = MakeRegressor(self.plant, self.scenario.regressor)
+        table = DesiredRegressorTable(regressor, self.trajectory, duration)
+        self._tables[duration] = table
+        return table
+
     @property
     def design_names(self) -> list[str]:
         """Every design, gain designs and baselines, in the scenario's order."""
@@ -376,6 +396,11 @@ def prepare(scenario: Scenario) -> PreparedScenario:
     sim = s.simulator
     _number("simulator.accuracy", sim.accuracy, positive=True)
     _number("simulator.max_step_size", sim.max_step_size, positive=True)
+    if sim.desired_regressor not in DESIRED_REGRESSORS:
+        raise ScenarioError(
+            f"simulator.desired_regressor = '{sim.desired_regressor}': choose one "
+            f"of {', '.join(DESIRED_REGRESSORS)}"
+        )
 
     plant = _checked(MakeArmPlant, DiagramBuilder(), s.arm)
     n = plant.num_velocities()
@@ -783,10 +808,13 @@ def run_design(
 ) -> SimulationResult:
     """Simulates one design of the scenario (``duration`` overrides the file's)."""
     s = prepared.scenario
-    loop = build_loop(prepared, design)
+    duration = s.duration if duration is None else duration
+    loop = build_loop(
+        prepared, design, desired_regressor=prepared.desired_regressor(duration)
+    )
     result = Simulate(
         loop,
-        s.duration if duration is None else duration,
+        duration,
         prepared.q0,
         prepared.v0,
         prepared.integrator,

@@ -286,3 +286,16 @@ def test_a_valid_user_arm_file_is_accepted(tmp_path):
     prepared = prepare(parse_scenario(arm_scenario(path)))
     assert prepared.scenario.arm == str(path)
     assert math.isfinite(prepared.gains.kn)
+
+
+def test_desired_regressor_table_or_online():
+    prepared = prepare(parse_scenario(PAPER))
+    table = prepared.desired_regressor(2.0)
+    assert table is prepared.desired_regressor(1.0)  # one table serves shorter runs
+    assert prepared.desired_regressor(3.0) is not table
+    online = PAPER + "simulator: {desired_regressor: online}\n"
+    assert prepare(parse_scenario(online)).desired_regressor(2.0) is None
+    assert_refused(
+        PAPER + "simulator: {desired_regressor: cached}\n",
+        r"simulator.desired_regressor = 'cached': choose one of table, online",
+    )
