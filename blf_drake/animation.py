@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import Meshcat, StartMeshcat
 
-from blf_drake.scenario import PreparedScenario, build_loop
-from blf_drake.simulation import Simulate, SimulationResult
+from blf_drake.scenario import PreparedScenario, run_design
+from blf_drake.simulation import SimulationResult
 
 #: Animation frames per simulated second (Drake's default).
 FRAMES_PER_SECOND = 64.0
@@ -66,29 +66,22 @@ def record_run(
 ) -> Recording:
     """Simulates ``design`` of the scenario while Meshcat records the arm.
 
-    ``duration`` overrides the scenario's. The run is logged as by
-    :func:`blf_drake.scenario.run_design`.
+    ``duration`` overrides the scenario's. The run is
+    :func:`blf_drake.scenario.run_design`'s, logged the same way.
     """
-    if design not in prepared.designs:
+    if design not in prepared.design_names:
         raise ValueError(
             f"design '{design}': not in scenario '{prepared.scenario.name}' "
-            f"({', '.join(prepared.designs)})"
+            f"({', '.join(prepared.design_names)})"
         )
     meshcat = shared_meshcat()
     meshcat.Delete()  # the previous recording's arm, if any
     meshcat.DeleteRecording()
     meshcat.SetCameraPose(np.array(CAMERA_IN_WORLD), np.array(TARGET_IN_WORLD))
-    loop = build_loop(prepared, design, meshcat=meshcat)
     # Nobody watches live: frames go to the recording only.
     meshcat.StartRecording(FRAMES_PER_SECOND, set_visualizations_while_recording=False)
     try:
-        result = Simulate(
-            loop,
-            prepared.scenario.duration if duration is None else duration,
-            prepared.q0,
-            prepared.v0,
-            prepared.integrator,
-        )
+        result = run_design(prepared, design, duration, meshcat=meshcat)
     finally:
         meshcat.StopRecording()
     meshcat.PublishRecording()

@@ -51,6 +51,16 @@ def _arguments(argv) -> argparse.Namespace:
     run.add_argument("--json", type=Path, help="write the report as JSON here")
     run.add_argument("--plots", type=Path, help="write figures (PNG) in this folder")
     run.add_argument(
+        "--html",
+        type=Path,
+        help="record one design's run with Meshcat into this self-contained HTML file",
+    )
+    run.add_argument(
+        "--html-design",
+        help="the design --html records (default: tan if the scenario has it, "
+        "else the first)",
+    )
+    run.add_argument(
         "--duration", type=float, help="simulate this long instead (seconds)"
     )
     period = commands.add_parser(
@@ -143,6 +153,11 @@ def format_table(reports: dict[str, dict]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     scenario, prepared = _load(args)
+    if args.html_design and args.html_design not in prepared.design_names:
+        raise ScenarioError(
+            f"--html-design = '{args.html_design}': not a design of the scenario "
+            f"({', '.join(prepared.design_names)})"
+        )
     print(
         f"scenario {scenario.name}: arm {scenario.arm}, regressor "
         f"{scenario.regressor} ({len(prepared.gains.Gamma)} parameters), "
@@ -175,6 +190,13 @@ def run(args: argparse.Namespace) -> int:
     if args.plots:
         for path in write_figures(prepared, results, args.plots):
             print(f"wrote {path}")
+    if args.html:
+        from blf_drake.animation import record_html
+
+        design = args.html_design or (
+            "tan" if "tan" in prepared.design_names else prepared.design_names[0]
+        )
+        print(f"wrote {record_html(prepared, design, args.html)} ({design})")
     return 0
 
 

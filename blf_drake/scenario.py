@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_data, yaml_load_typed
+from pydrake.geometry import Meshcat
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
@@ -804,13 +805,23 @@ def report_design(prepared: PreparedScenario, result: SimulationResult) -> dict:
 
 
 def run_design(
-    prepared: PreparedScenario, design: str, duration: float | None = None
+    prepared: PreparedScenario,
+    design: str,
+    duration: float | None = None,
+    *,
+    meshcat: Meshcat | None = None,
 ) -> SimulationResult:
-    """Simulates one design of the scenario (``duration`` overrides the file's)."""
+    """Simulates one design of the scenario (``duration`` overrides the file's).
+
+    With ``meshcat`` the arm is drawn there as it moves (e.g. to record it).
+    """
     s = prepared.scenario
     duration = s.duration if duration is None else duration
     loop = build_loop(
-        prepared, design, desired_regressor=prepared.desired_regressor(duration)
+        prepared,
+        design,
+        desired_regressor=prepared.desired_regressor(duration),
+        meshcat=meshcat,
     )
     result = Simulate(
         loop,

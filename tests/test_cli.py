@@ -128,3 +128,15 @@ def test_command_line_errors_as_a_process(argv, expected):
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and expected in lines[0], done.stderr
     assert done.stdout == ""
+
+
+def test_html_animation_of_a_run(tmp_path, capsys):
+    path = tmp_path / "anim" / "paper.html"
+    argv = ["run", "paper", "--duration", "0.2", "--html", str(path)]
+    assert main([*argv, "--html-design", "log"]) == 0
+    assert f"wrote {path} (log)" in capsys.readouterr().out
+    page = path.read_text()
+    assert page.lstrip().lower().startswith("<!doctype html") or "<html" in page[:500]
+    assert len(page) > 100_000  # meshcat.js and the recording are inlined
+    assert main([*argv, "--html-design", "square"]) == 2
+    assert "--html-design = 'square'" in capsys.readouterr().err
