@@ -817,12 +817,9 @@ def run_design(
     """
     s = prepared.scenario
     duration = s.duration if duration is None else duration
-    loop = build_loop(
-        prepared,
-        design,
-        desired_regressor=prepared.desired_regressor(duration),
-        meshcat=meshcat,
-    )
+    # The table serves the paper's designs; the baselines have their own laws.
+    table = prepared.desired_regressor(duration) if design in prepared.designs else None
+    loop = build_loop(prepared, design, desired_regressor=table, meshcat=meshcat)
     result = Simulate(
         loop,
         duration,
