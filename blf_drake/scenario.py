@@ -1,24 +1,17 @@
-"""Scenario files: the schema (a contract), loading, checking, running.
+"""Scenarios: checking a loaded scenario against its arm, and running it.
 
-A scenario is YAML loaded into the dataclasses below with Drake's
-``yaml_load_typed``; unknown keys are errors. Shipped scenarios live in the
-package (``blf_drake/scenarios``) and are run by name (``paper``) or by path.
-Every check runs before any simulation and raises :class:`ScenarioError`
-naming the field and its value.
+:func:`prepare` checks every value of a scenario (loaded by
+:mod:`blf_drake.config`) before anything runs and builds its objects;
+:func:`run_design` simulates one design and :func:`report_design` gives its
+JSON report. The loading API of :mod:`blf_drake.config` is importable from
+here too, as the one entry point a user needs.
 """
 
-# No `from __future__ import annotations` here: Drake's yaml_load_typed reads
-# dataclass field types, which must stay real types, not strings.
-
 import dataclasses
-import importlib.resources
 import math
 import typing
-from pathlib import Path
 
 import numpy as np
-import yaml
-from pydrake.common.yaml import yaml_load_data, yaml_load_typed
 from pydrake.geometry import Meshcat
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
@@ -33,6 +26,27 @@ from blf_drake.baselines import (
     SlotineLiGains,
 )
 from blf_drake.bounds import RhoEstimate, estimate_rho
+from blf_drake.config import (
+    DESIGN_KEYS,
+    DESIRED_REGRESSORS,
+    NOMINAL_FALLBACK_SCALE,
+    REGRESSORS,
+    TRAJECTORY_KINDS,
+    ControllerConfig,
+    DesignConfig,
+    FaultsConfig,
+    InitialStateConfig,
+    Scenario,
+    ScenarioError,
+    SimulatorSettingsConfig,
+    SweepConfig,
+    TrajectoryConfig,
+    find_scenario,
+    load_scenario,
+    parse_scenario,
+    shipped_scenarios,
+    yaml_fields,
+)
 from blf_drake.control_law import ControlGains, check_vector
 from blf_drake.controller import ConstrainedAdaptiveController
 from blf_drake.desired_regressor import DesiredRegressorTable
@@ -47,272 +61,26 @@ from blf_drake.faults import Faults, FaultyController, replay_lyapunov
 from blf_drake.simulation import IntegratorSettings, Simulate, SimulationResult
 from blf_drake.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
 
-REGRESSORS = ("paper", "automatic", "automatic_base")
-DESIRED_REGRESSORS = ("table", "online")
-TRAJECTORY_KINDS = ("sine_ramp", "piecewise_polynomial")
-
-
-class ScenarioError(ValueError):
-    """A scenario that cannot run, with the field and value at fault."""
-
-
-@dataclasses.dataclass
-class TrajectoryConfig:
-    """``sine_ramp``: qd_i = a_i sin(w_i t)(1 − exp(−b t³)), w in rad/s
-    (one value or one per joint), b = ``ramp`` in 1/s³.
-    ``piecewise_polynomial``: a C² cubic through ``knots`` (one row of n
-    positions per entry of ``times``) with zero end velocities."""
-
-    kind: str = "sine_ramp"
-    amplitude: list[float] = dataclasses.field(default_factory=list)
-    frequency: list[float] = dataclasses.field(default_factory=lambda: [1.0])
-    ramp: float = 0.3
-    times: list[float] = dataclasses.field(default_factory=list)
-    knots: list[list[float]] = dataclasses.field(default_factory=list)
-
-
-@dataclasses.dataclass
-class InitialStateConfig:
-    q: list[float] = dataclasses.field(default_factory=list)
-    v: list[float] = dataclasses.field(default_factory=list)
-
-
-@dataclasses.dataclass
-class DesignConfig:
-    """The gains of one design; which keys apply depends on the design.
-
-    ``log``, ``tan``, ``const``: ``k``. ``idc_exact``, ``idc_nominal``
-    (computed torque): ``kp``, ``kd`` and optionally ``ki``. ``slotine_li``:
-    ``Lambda``, ``K`` (its Γ is ``controller.Gamma``). ``cbf_qp``: ``kp``,
-    ``kd`` of its nominal law, ``cbf_poles`` [p1, p2] > 0 and ``cbf_margin``
-    in (0, 1]. See :mod:`blf_drake.baselines`.
-    """
-
-    k: list[float] = dataclasses.field(default_factory=list)
-    kp: list[float] = dataclasses.field(default_factory=list)
-    kd: list[float] = dataclasses.field(default_factory=list)
-    ki: list[float] = dataclasses.field(default_factory=list)
-    Lambda: list[float] = dataclasses.field(default_factory=list)
-    K: list[float] = dataclasses.field(default_factory=list)
-    cbf_poles: list[float] = dataclasses.field(default_factory=list)
-    cbf_margin: float = 1.0
-
-
-#: The keys of DesignConfig each design uses (others must keep their default).
-DESIGN_KEYS = {
-    **{name: ("k",) for name in GAIN_DESIGNS},
-    "idc_exact": ("kp", "kd", "ki"),
-    "idc_nominal": ("kp", "kd", "ki"),
-    "slotine_li": ("Lambda", "K"),
-    "cbf_qp": ("kp", "kd", "cbf_poles", "cbf_margin"),
-}
-#: The model scale of ``idc_nominal`` and ``cbf_qp`` where theta_hat0_scale is 0.
-NOMINAL_FALLBACK_SCALE = 0.5
-
-
-@dataclasses.dataclass
-class ControllerConfig:
-    """Gains of the law; ``Gamma`` has p entries, or one for all."""
-
-    alpha: list[float] = dataclasses.field(default_factory=list)
-    Kr: list[float] = dataclasses.field(default_factory=list)
-    Delta: list[float] = dataclasses.field(default_factory=list)
-    Gamma: list[float] = dataclasses.field(default_factory=list)
-    kn: float = 1.0
-    rho1: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0])
-    rho2: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0])
-    designs: dict[str, DesignConfig] = dataclasses.field(default_factory=dict)
-    #: 'auto': estimate constant ρ1, ρ2 from the model (rho1, rho2 ignored)
-    #: over |e_i| < Δ_i and ‖r‖ ≤ rho_r_max, scaled by rho_margin.
-    rho: str = ""
-    rho_r_max: float = 1.0
-    rho_margin: float = 1.5
-    #: Seconds between samples of a digital controller (τ held in between,
-    #: θ̂ updated at the samples); 0: the continuous-time law.
-    sample_period: float = 0.0
-
-
-@dataclasses.dataclass
-class SimulatorSettingsConfig:
-    """Optional; defaults are error-controlled RK3 at accuracy 1e-6."""
-
-    integrator: str = "runge_kutta3"
-    accuracy: float = 1e-6
-    max_step_size: float = 1e-3
-    error_control: bool = True
-    #: 'table': Yd precomputed along the desired trajectory (cubic Hermite on
-    #: a 1 ms grid, ~1e-12 relative); 'online': Yd computed at every step.
-    desired_regressor: str = "table"
-
-
-@dataclasses.dataclass
-class FaultsConfig:
-    """Optional; the defaults are no fault. See :mod:`blf_drake.faults`.
-
-    ``torque_limit``: |τ_i| ≤ limit_i (one per joint; empty: none).
-    ``noise_q``, ``noise_v``: standard deviations of Gaussian noise on the
-    measured q [rad] and v [rad/s], a new sample every ``noise_period`` s,
-    drawn from stream ``noise_seed``.
-    """
-
-    torque_limit: list[float] = dataclasses.field(default_factory=list)
-    noise_q: float = 0.0
-    noise_v: float = 0.0
-    noise_period: float = 1e-3
-    noise_seed: int = 0
-
-
-@dataclasses.dataclass
-class SweepConfig:
-    """Optional: what each run of a Monte Carlo sweep draws (uniformly).
-
-    ``initial_error``: e_i(0) drawn in ±initial_error · Δ_i (a fraction, in
-    [0, 1); 0: the file's initial state). ``theta_hat0_scale``: [low, high]
-    for θ̂(0) = scale θ (empty: the file's). With noise, every run draws its
-    own noise stream. See :mod:`blf_drake.sweep`.
-    """
-
-    initial_error: float = 0.0
-    theta_hat0_scale: list[float] = dataclasses.field(default_factory=list)
-
-
-@dataclasses.dataclass
-class Scenario:
-    arm: str = ""
-    regressor: str = "paper"
-    duration: float = 10.0
-    trajectory: TrajectoryConfig = dataclasses.field(default_factory=TrajectoryConfig)
-    initial_state: InitialStateConfig = dataclasses.field(
-        default_factory=InitialStateConfig
-    )
-    theta_hat0_scale: float = 0.0
-    controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
-    simulator: SimulatorSettingsConfig = dataclasses.field(
-        default_factory=SimulatorSettingsConfig
-    )
-    faults: FaultsConfig = dataclasses.field(default_factory=FaultsConfig)
-    sweep: SweepConfig = dataclasses.field(default_factory=SweepConfig)
-    #: Where the scenario came from (not a YAML key).
-    name: str = dataclasses.field(default="", metadata={"yaml": False})
-
-
-# ---------------------------------------------------------------- loading
-
-
-def shipped_scenarios() -> list[str]:
-    folder = importlib.resources.files("blf_drake.scenarios")
-    return sorted(
-        Path(f.name).stem for f in folder.iterdir() if f.name.endswith(".yaml")
-    )
-
-
-def find_scenario(name_or_path: str) -> Path:
-    candidate = (
-        importlib.resources.files("blf_drake.scenarios") / f"{name_or_path}.yaml"
-    )
-    if candidate.is_file():
-        return Path(str(candidate))
-    path = Path(name_or_path).expanduser()
-    if not path.is_file():
-        raise ScenarioError(
-            f"scenario '{name_or_path}': no such file nor shipped scenario "
-            f"({', '.join(shipped_scenarios())})"
-        )
-    return path
-
-
-def load_scenario(name_or_path: str) -> Scenario:
-    """Loads a shipped scenario by name, or a scenario file by path."""
-    path = find_scenario(name_or_path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise ScenarioError(
-            f"scenario '{name_or_path}': unreadable ({error})"
-        ) from None
-    scenario = parse_scenario(text)
-    scenario.name = path.stem
-    return scenario
-
-
-def parse_scenario(text: str) -> Scenario:
-    """Parses scenario YAML text; checks keys and shapes, not values."""
-    try:
-        raw = yaml_load_data(text)
-    except Exception as error:
-        first = str(error).strip().splitlines()[0]
-        raise ScenarioError(f"scenario is not valid YAML: {first}") from None
-    if not isinstance(raw, dict):
-        raise ScenarioError(f"scenario must be a mapping of keys, not {raw!r}")
-    _check_shape(Scenario, raw, "")
-    # One frequency for all joints may be written as a plain number.
-    trajectory = raw.get("trajectory", {})
-    if isinstance(trajectory.get("frequency"), int | float):
-        trajectory["frequency"] = [trajectory["frequency"]]
-    try:
-        # (Key order is kept: designs run and print in the order written.)
-        return yaml_load_typed(
-            schema=Scenario, data=yaml.safe_dump(raw, sort_keys=False)
-        )
-    except Exception as error:  # a type the shape check let through
-        first = str(error).strip().splitlines()[0]
-        raise ScenarioError(f"scenario: {first}") from None
-
-
-def _yaml_fields(schema) -> dict[str, typing.Any]:
-    hints = typing.get_type_hints(schema)
-    return {
-        f.name: hints[f.name]
-        for f in dataclasses.fields(schema)
-        if f.metadata.get("yaml", True)
-    }
-
-
-def _check_shape(schema, raw, path: str) -> None:
-    """Unknown keys, and lists or mappings where numbers belong (and back)."""
-    fields = _yaml_fields(schema)
-    for key, value in raw.items():
-        where = f"{path}{key}"
-        if key not in fields:
-            raise ScenarioError(
-                f"unknown key '{where}' (known here: {', '.join(fields)})"
-            )
-        _check_value(fields[key], value, where)
-
-
-def _check_value(kind, value, where: str) -> None:
-    origin = typing.get_origin(kind)
-    if dataclasses.is_dataclass(kind):
-        if not isinstance(value, dict):
-            raise ScenarioError(f"{where} = {value!r}: must be a mapping of keys")
-        _check_shape(kind, value, where + ".")
-    elif origin is dict:
-        if not isinstance(value, dict):
-            raise ScenarioError(f"{where} = {value!r}: must be a mapping")
-        item_kind = typing.get_args(kind)[1]
-        for key, item in value.items():
-            _check_value(item_kind, item, f"{where}.{key}")
-    elif origin is list:
-        item_kind = typing.get_args(kind)[0]
-        if where.endswith("frequency") and isinstance(value, int | float):
-            return
-        if not isinstance(value, list):
-            raise ScenarioError(f"{where} = {value!r}: must be a list")
-        for i, item in enumerate(value):
-            _check_value(item_kind, item, f"{where}[{i}]")
-    elif kind is float:
-        if isinstance(value, bool) or not isinstance(value, int | float | str):
-            raise ScenarioError(f"{where} = {value!r}: must be a number")
-        if isinstance(value, str):  # YAML 1.1 reads 1e-4 (no dot) as a string
-            try:
-                float(value)
-            except ValueError:
-                raise ScenarioError(f"{where} = {value!r}: must be a number") from None
-    elif kind is bool:
-        if not isinstance(value, bool):
-            raise ScenarioError(f"{where} = {value!r}: must be true or false")
-    elif kind is str and not isinstance(value, str):
-        raise ScenarioError(f"{where} = {value!r}: must be a string")
+__all__ = [
+    "ControllerConfig",
+    "DesignConfig",
+    "FaultsConfig",
+    "InitialStateConfig",
+    "PreparedScenario",
+    "Scenario",
+    "ScenarioError",
+    "SimulatorSettingsConfig",
+    "SweepConfig",
+    "TrajectoryConfig",
+    "build_loop",
+    "find_scenario",
+    "load_scenario",
+    "parse_scenario",
+    "prepare",
+    "report_design",
+    "run_design",
+    "shipped_scenarios",
+]
 
 
 # --------------------------------------------------------------- checking
@@ -519,7 +287,7 @@ def _check_design_names(c: ControllerConfig) -> None:
                 f"{', '.join(known)})"
             )
         default = DesignConfig()
-        for key in _yaml_fields(DesignConfig):
+        for key in yaml_fields(DesignConfig):
             value = getattr(d, key)
             if key not in DESIGN_KEYS[name] and value != getattr(default, key):
                 raise ScenarioError(
