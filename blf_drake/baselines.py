@@ -307,7 +307,42 @@ def slotine_li_lyapunov(
     return float(V), float(Vdot)
 
 
-class SlotineLiController(LeafSystem):
+class SlotineLiLyapunov:
+    """V and V̇ of Slotine–Li control, for its continuous and sampled systems.
+
+    The system provides ``_regressor``, ``_gains``, ``_plant``,
+    ``_plant_context``, ``_theta`` and ``CalcLyapunov(context) -> (V, V̇)``.
+    """
+
+    def CalcLyapunovValue(self, context: Context) -> float:
+        """V = ½ sᵀ M(q) s + ½ θ̃ᵀ Γ⁻¹ θ̃ (what Simulate records as V(0))."""
+        return self.CalcLyapunov(context)[0]
+
+    def LyapunovAt(
+        self,
+        x: np.ndarray,
+        xd: np.ndarray,
+        qdd_desired: np.ndarray,
+        theta_hat: np.ndarray,
+        tau: np.ndarray,
+    ) -> tuple[float, float]:
+        """(V, V̇) at given signals with the applied ``tau`` (e.g. logged, or
+        held by a sampled controller), θ̂' = Γ Yᵀ s at these signals."""
+        signals = slotine_li_signals(
+            self._regressor, self._gains, x, xd, qdd_desired, theta_hat
+        )
+        return slotine_li_lyapunov(
+            self._plant,
+            self._plant_context,
+            self._gains,
+            self._theta,
+            signals,
+            tau,
+            signals.theta_hat_dot,
+        )
+
+
+class SlotineLiController(SlotineLiLyapunov, LeafSystem):
     """τ = Y(q, q̇, q̇r, q̈r) θ̂ + K s, θ̂' = Γ Yᵀ s (Slotine and Li, 1987).
 
     .. pydrake_system::
@@ -437,32 +472,6 @@ class SlotineLiController(LeafSystem):
             self._theta,
             g,
             g.tau,
-            g.theta_hat_dot,
-        )
-
-    def CalcLyapunovValue(self, context: Context) -> float:
-        """V = ½ sᵀ M(q) s + ½ θ̃ᵀ Γ⁻¹ θ̃ (what Simulate records as V(0))."""
-        return self.CalcLyapunov(context)[0]
-
-    def LyapunovAt(
-        self,
-        x: np.ndarray,
-        xd: np.ndarray,
-        qdd_desired: np.ndarray,
-        theta_hat: np.ndarray,
-        tau: np.ndarray,
-    ) -> tuple[float, float]:
-        """(V, V̇) at given signals, with the applied ``tau`` (e.g. logged)."""
-        g = slotine_li_signals(
-            self._regressor, self._gains, x, xd, qdd_desired, theta_hat
-        )
-        return slotine_li_lyapunov(
-            self._plant,
-            self._plant_context,
-            self._gains,
-            self._theta,
-            g,
-            tau,
             g.theta_hat_dot,
         )
 

@@ -47,7 +47,7 @@ from pydrake.systems.framework import (
 from blf_drake.barriers import GainDesign
 from blf_drake.baselines import (
     SlotineLiGains,
-    slotine_li_lyapunov,
+    SlotineLiLyapunov,
     slotine_li_signals,
 )
 from blf_drake.control_law import (
@@ -366,7 +366,7 @@ class SampledConstrainedAdaptiveController(SampledAdaptiveController):
         )
 
 
-class SampledSlotineLiController(SampledAdaptiveController):
+class SampledSlotineLiController(SlotineLiLyapunov, SampledAdaptiveController):
     """Slotine–Li sampled every T: τ_k = Y_k θ̂[k] + K s_k,
     θ̂[k+1] = θ̂[k] + T Γ Y_kᵀ s_k.
 
@@ -452,29 +452,4 @@ class SampledSlotineLiController(SampledAdaptiveController):
         """(V, V̇) now, with the held τ; see :meth:`LyapunovAt`."""
         return self.LyapunovAt(
             *self.inputs(context), self.theta_hat(context), self.held_torque(context)
-        )
-
-    def CalcLyapunovValue(self, context: Context) -> float:
-        return self.CalcLyapunov(context)[0]
-
-    def LyapunovAt(
-        self,
-        x: np.ndarray,
-        xd: np.ndarray,
-        qdd_desired: np.ndarray,
-        theta_hat: np.ndarray,
-        tau: np.ndarray,
-    ) -> tuple[float, float]:
-        """(V, V̇) at given signals, ``tau`` the held torque, θ̂' = Γ Yᵀ s now."""
-        signals = slotine_li_signals(
-            self._regressor, self._gains, x, xd, qdd_desired, theta_hat
-        )
-        return slotine_li_lyapunov(
-            self._plant,
-            self._plant_context,
-            self._gains,
-            self._theta,
-            signals,
-            tau,
-            signals.theta_hat_dot,
         )
