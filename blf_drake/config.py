@@ -35,7 +35,11 @@ class TrajectoryConfig:
     """``sine_ramp``: qd_i = a_i sin(w_i t)(1 − exp(−b t³)), w in rad/s
     (one value or one per joint), b = ``ramp`` in 1/s³.
     ``piecewise_polynomial``: a C² cubic through ``knots`` (one row of n
-    positions per entry of ``times``) with zero end velocities."""
+    positions per entry of ``times``) with zero end velocities, or through
+    the rows ``t, q_1, …, q_n`` of the CSV file ``knots_file`` (a path
+    relative to the scenario file; ``#`` starts a comment). qd'' is then
+    continuous, as the desired regressor in τ needs; the run must end by
+    the last knot."""
 
     kind: str = "sine_ramp"
     amplitude: list[float] = dataclasses.field(default_factory=list)
@@ -43,6 +47,7 @@ class TrajectoryConfig:
     ramp: float = 0.3
     times: list[float] = dataclasses.field(default_factory=list)
     knots: list[list[float]] = dataclasses.field(default_factory=list)
+    knots_file: str = ""
 
 
 @dataclasses.dataclass
@@ -166,8 +171,10 @@ class Scenario:
     )
     faults: FaultsConfig = dataclasses.field(default_factory=FaultsConfig)
     sweep: SweepConfig = dataclasses.field(default_factory=SweepConfig)
-    #: Where the scenario came from (not a YAML key).
+    #: Where the scenario came from (not YAML keys): its name, and the
+    #: folder that relative paths in it start from.
     name: str = dataclasses.field(default="", metadata={"yaml": False})
+    folder: str = dataclasses.field(default=".", metadata={"yaml": False})
 
 
 # ---------------------------------------------------------------- loading
@@ -206,6 +213,7 @@ def load_scenario(name_or_path: str) -> Scenario:
         ) from None
     scenario = parse_scenario(text)
     scenario.name = path.stem
+    scenario.folder = str(path.parent)
     return scenario
 
 

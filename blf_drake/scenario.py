@@ -10,6 +10,7 @@ here too, as the one entry point a user needs.
 import dataclasses
 import math
 import typing
+from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Meshcat
@@ -179,7 +180,7 @@ def prepare(scenario: Scenario) -> PreparedScenario:
     def vector(name, value, size, **kw):
         return _checked(check_vector, name, value, size, **kw)
 
-    trajectory = _make_trajectory(s.trajectory, n, vector)
+    trajectory = _make_trajectory(s.trajectory, n, vector, s.duration, s.folder)
     q0 = vector("initial_state.q", s.initial_state.q, n, positive=False)
     v0 = vector("initial_state.v", s.initial_state.v, n, positive=False)
     Delta = vector("controller.Delta", c.Delta, n)
@@ -367,7 +368,29 @@ def _prepare_baselines(
     return result, notes
 
 
-def _make_trajectory(t: TrajectoryConfig, n: int, vector):
+def _read_knots_file(t: TrajectoryConfig, folder: str) -> TrajectoryConfig:
+    """``t`` with its times and knots read from ``t.knots_file``."""
+    path = Path(folder) / Path(t.knots_file).expanduser()
+    if t.times or t.knots:
+        raise ScenarioError(
+            f"trajectory.knots_file = '{t.knots_file}': give either a knots file "
+            "or times and knots, not both"
+        )
+    try:
+        rows = np.loadtxt(path, delimiter=",", comments="#", ndmin=2)
+    except (OSError, ValueError) as error:
+        reason = str(error).strip().splitlines()[0]
+        raise ScenarioError(
+            f"trajectory.knots_file = '{t.knots_file}': cannot read {path} ({reason})"
+        ) from None
+    return dataclasses.replace(
+        t, knots_file="", times=rows[:, 0].tolist(), knots=rows[:, 1:].tolist()
+    )
+
+
+def _make_trajectory(
+    t: TrajectoryConfig, n: int, vector, duration: float, folder: str = "."
+):
     if t.kind == "sine_ramp":
         amplitude = vector("trajectory.amplitude", t.amplitude, n, positive=False)
         frequency = vector(
@@ -379,6 +402,8 @@ def _make_trajectory(t: TrajectoryConfig, n: int, vector):
         _number("trajectory.ramp", t.ramp, positive=True)
         return SineRamp(amplitude, frequency, t.ramp)
     if t.kind == "piecewise_polynomial":
+        if t.knots_file:
+            t = _read_knots_file(t, folder)
         times = vector("trajectory.times", t.times, None, positive=False)
         if times.size < 2 or np.any(np.diff(times) <= 0):
             raise ScenarioError(
@@ -394,6 +419,11 @@ def _make_trajectory(t: TrajectoryConfig, n: int, vector):
             raise ScenarioError(
                 f"trajectory.knots has {len(knots)} rows; trajectory.times has "
                 f"{times.size}"
+            )
+        if duration > times[-1]:
+            raise ScenarioError(
+                f"duration = {duration}: the trajectory's last knot is at "
+                f"{times[-1]:g} s; the run must end by then"
             )
         return DrakeTrajectory(cubic_through_knots(times, knots))
     raise ScenarioError(

@@ -62,10 +62,9 @@ def test_one_frequency_per_joint_is_accepted():
 
 
 def test_piecewise_polynomial_trajectory():
-    text = PAPER.replace(
-        PAPER.splitlines()[3],
+    text = piecewise_scenario(
         "trajectory: {kind: piecewise_polynomial, times: [0, 1, 2],"
-        " knots: [[0, 0], [0.5, -0.3], [0.2, 0.1]]}",
+        " knots: [[0, 0], [0.5, -0.3], [0.2, 0.1]]}"
     )
     trajectory = prepare(parse_scenario(text)).trajectory
     np.testing.assert_allclose(trajectory.Eval(1.0)[0], [0.5, -0.3], atol=1e-12)
@@ -298,4 +297,52 @@ def test_desired_regressor_table_or_online():
     assert_refused(
         PAPER + "simulator: {desired_regressor: cached}\n",
         r"simulator.desired_regressor = 'cached': choose one of table, online",
+    )
+
+
+def piecewise_scenario(trajectory: str, duration: float = 2.0) -> str:
+    return edited(PAPER.splitlines()[3], trajectory).replace(
+        "duration: 20.0", f"duration: {duration}"
+    )
+
+
+def test_knots_file_relative_to_the_scenario(tmp_path):
+    (tmp_path / "knots.csv").write_text(
+        "# t, q1, q2\n0.0, 0.0, 0.0\n1.0, 0.5, -0.3\n2.0, 0.2, 0.1\n"
+    )
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        piecewise_scenario(
+            "trajectory: {kind: piecewise_polynomial, knots_file: knots.csv}"
+        )
+    )
+    trajectory = prepare(load_scenario(str(path))).trajectory
+    np.testing.assert_allclose(trajectory.Eval(1.0)[0], [0.5, -0.3], atol=1e-12)
+    np.testing.assert_allclose(trajectory.Eval(2.0)[0], [0.2, 0.1], atol=1e-12)
+
+
+def test_bad_knots_file(tmp_path):
+    (tmp_path / "bad.csv").write_text("0.0, 0.0\n1.0, oops\n")
+    for name, match in (
+        ("missing.csv", r"knots_file = 'missing.csv': cannot read"),
+        ("bad.csv", r"knots_file = 'bad.csv': cannot read"),
+    ):
+        path = tmp_path / "s.yaml"
+        path.write_text(
+            piecewise_scenario(
+                f"trajectory: {{kind: piecewise_polynomial, knots_file: {name}}}"
+            )
+        )
+        with pytest.raises(ScenarioError, match=match):
+            prepare(load_scenario(str(path)))
+
+
+def test_run_must_end_by_the_last_knot():
+    assert_refused(
+        piecewise_scenario(
+            "trajectory: {kind: piecewise_polynomial, times: [0, 1],"
+            " knots: [[0, 0], [0.5, -0.3]]}",
+            duration=3.0,
+        ),
+        r"duration = 3.0: the trajectory's last knot is at 1 s",
     )
