@@ -96,7 +96,9 @@ def _figure_legend(fig: Figure, ax, ncols: int | None = None) -> None:
         handles,
         labels,
         loc="outside lower center",
-        ncols=ncols or len(labels),
+        # At most four entries a row: with every baseline of a comparison
+        # (eight entries) one row is wider than the figure.
+        ncols=ncols or min(len(labels), 4),
         fontsize="small",
         frameon=False,
     )
