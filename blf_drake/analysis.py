@@ -7,12 +7,16 @@ Everything else is read off the logged time series (1 ms or finer).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Context
 
 from blf_drake.barriers import GainDesign
 from blf_drake.bounds import chi_ratio
-from blf_drake.control_law import ControlGains, beta, gain_condition_margin
+from blf_drake.control_law import ControlGains, beta, gain_condition_margin, rho
+from blf_drake.dynamics import uncertain_dynamics
 from blf_drake.simulation import SimulationResult
 from blf_drake.trajectories import DesiredTrajectory
 
@@ -75,8 +79,15 @@ def theorem_check(
     plant: MultibodyPlant,
     trajectory: DesiredTrajectory,
     gains: ControlGains,
+    true_arm: Sequence[tuple[float, Context]] = (),
 ) -> dict:
     """The proof's premises and conclusion, evaluated on a run's samples.
+
+    χ is the true arm's: ``true_arm`` is [(t_0 = 0, context), (t_1,
+    context), …], contexts of ``plant`` holding the true parameters in force
+    from each t_k on (:meth:`blf_drake.faults.TrueArm.segments`; a sample at
+    exactly t_k > 0 is the one before the change); empty: the plant's
+    default parameters throughout.
 
     ``chi_bound_holds``: ‖χ‖ ≤ ρ1‖e‖ + ρ2‖r‖ (eq. chiBound) at every logged
     sample, χ from the true model; ``worst_chi_ratio`` is the largest
@@ -88,7 +99,11 @@ def theorem_check(
     """
     if result.Ke is None or result.Vdot is None:
         raise ValueError("the theorem check needs the run's analysis ports logged")
-    ratio = chi_ratio(plant, trajectory, gains, result.t, result.q, result.v)
+    ratio = (
+        true_chi_ratio(plant, true_arm, trajectory, gains, result)
+        if true_arm
+        else chi_ratio(plant, trajectory, gains, result.t, result.q, result.v)
+    )
     betas = np.array([beta(gains, Ke_t) for Ke_t in result.Ke])
     bound = lyapunov_rate_bound(gains, result.r, result.e, result.Ke)
     slack = VDOT_TOLERANCE * max(1.0, float(np.max(np.abs(result.Vdot))))
@@ -101,6 +116,39 @@ def theorem_check(
         "vdot_bound_holds": bool(np.all(result.Vdot <= bound + slack)),
         "theorem_conditions_hold": chi_holds and beta_min > 0.0,
     }
+
+
+def true_chi_ratio(
+    plant: MultibodyPlant,
+    true_arm: Sequence[tuple[float, Context]],
+    trajectory: DesiredTrajectory,
+    gains: ControlGains,
+    result: SimulationResult,
+) -> np.ndarray:
+    """‖χ‖ / (ρ1(‖e‖) ‖e‖ + ρ2(‖e‖) ‖r‖) at each sample, χ of the true arm.
+
+    As :func:`blf_drake.bounds.chi_ratio` (which takes the plant's default
+    parameters), with each sample's χ from the context of ``true_arm`` in
+    force at its time (0 where e = r = 0).
+    """
+    starts = np.array([t for t, _ in true_arm[1:]])
+    # Samples at exactly t_k > 0 were logged before the change at t_k.
+    segment = np.searchsorted(starts, result.t, side="left")
+    ratios = np.zeros(len(result.t))
+    for k, t in enumerate(result.t):
+        context = true_arm[segment[k]][1]
+        q, v = result.q[k], result.v[k]
+        qd, qd_dot, qd_ddot = trajectory.Eval(t)
+        chi = uncertain_dynamics(plant, context, q, v, qd, qd_dot, qd_ddot, gains.alpha)
+        e = qd - q
+        r = qd_dot - v + gains.alpha * e
+        s = np.linalg.norm(e)
+        bound = rho(gains.rho1, s) * s + rho(gains.rho2, s) * np.linalg.norm(r)
+        norm_chi = np.linalg.norm(chi)
+        ratios[k] = (
+            norm_chi / bound if bound > 0 else (0.0 if norm_chi == 0 else np.inf)
+        )
+    return ratios
 
 
 def run_metrics(result: SimulationResult, Delta: np.ndarray) -> dict:

@@ -46,6 +46,7 @@ from pydrake.systems.framework import (
 from pydrake.systems.primitives import ConstantVectorSource
 
 from blf_drake.control_law import check_vector, filtered_error, tracking_error
+from blf_drake.controller import TrueModel
 from blf_drake.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
 
 #: Names of the baseline designs a scenario can list in ``controller.designs``.
@@ -307,11 +308,13 @@ def slotine_li_lyapunov(
     return float(V), float(Vdot)
 
 
-class SlotineLiLyapunov:
+class SlotineLiLyapunov(TrueModel):
     """V and V̇ of Slotine–Li control, for its continuous and sampled systems.
 
     The system provides ``_regressor``, ``_gains``, ``_plant``,
-    ``_plant_context``, ``_theta`` and ``CalcLyapunov(context) -> (V, V̇)``.
+    ``_plant_context``, ``_theta`` and ``CalcLyapunov(context) -> (V, V̇)``;
+    ``SetTrueParameters`` (of :class:`blf_drake.controller.TrueModel`) makes
+    V and V̇ those of a true arm other than the plant's defaults.
     """
 
     def CalcLyapunovValue(self, context: Context) -> float:

@@ -125,6 +125,16 @@ class SimulatorSettingsConfig:
 
 
 @dataclasses.dataclass
+class PayloadConfig:
+    """A point mass ``mass`` [kg] fixed to the last moving body at ``time``
+    [s], at ``position`` [m] in that body's frame (mass 0: no payload)."""
+
+    mass: float = 0.0
+    time: float = 0.0
+    position: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclasses.dataclass
 class FaultsConfig:
     """Optional; the defaults are no fault. See :mod:`blf_drake.faults`.
 
@@ -132,6 +142,15 @@ class FaultsConfig:
     ``noise_q``, ``noise_v``: standard deviations of Gaussian noise on the
     measured q [rad] and v [rad/s], a new sample every ``noise_period`` s,
     drawn from stream ``noise_seed``.
+
+    The true arm may differ from the nominal one the controller starts from
+    (θ̂(0) = theta_hat0_scale × nominal θ; its analysis uses the true arm):
+    ``true_theta_scale``: empty, the nominal arm; one value s > 0, every
+    moving body's mass and rotational inertia and every joint's damping × s
+    (centres of mass kept, so θ = s θ_nominal); or one value per moving body
+    (in the plant's body order) followed by one per joint with a velocity
+    (its damping). ``payload``: see :class:`PayloadConfig`, applied after
+    the scaling.
     """
 
     torque_limit: list[float] = dataclasses.field(default_factory=list)
@@ -139,6 +158,8 @@ class FaultsConfig:
     noise_v: float = 0.0
     noise_period: float = 1e-3
     noise_seed: int = 0
+    true_theta_scale: list[float] = dataclasses.field(default_factory=list)
+    payload: PayloadConfig = dataclasses.field(default_factory=PayloadConfig)
 
 
 @dataclasses.dataclass
@@ -148,11 +169,16 @@ class SweepConfig:
     ``initial_error``: e_i(0) drawn in ±initial_error · Δ_i (a fraction, in
     [0, 1); 0: the file's initial state). ``theta_hat0_scale``: [low, high]
     for θ̂(0) = scale θ (empty: the file's). With noise, every run draws its
-    own noise stream. See :mod:`blf_drake.sweep`.
+    own noise stream. ``true_theta_spread``: every moving body's mass and
+    rotational inertia and every joint's damping are scaled by its own draw
+    in [1 − spread, 1 + spread] (in [0, 1); 0: the file's
+    ``faults.true_theta_scale``), recorded as the run's ``true_theta_scale``.
+    See :mod:`blf_drake.sweep`.
     """
 
     initial_error: float = 0.0
     theta_hat0_scale: list[float] = dataclasses.field(default_factory=list)
+    true_theta_spread: float = 0.0
 
 
 @dataclasses.dataclass

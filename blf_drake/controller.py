@@ -31,6 +31,24 @@ from blf_drake.control_law import (
 from blf_drake.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
 
 
+class TrueModel:
+    """The true arm an analysis model follows: ``SetTrueParameters``.
+
+    The system keeps ``_regressor``, ``_plant_context`` (a context of the
+    plant it drives, for M, C, G, Fd in V and V̇) and ``_theta`` (θ in
+    θ̃ = θ − θ̂). Only analysis reads them; τ and θ̂' never do.
+    """
+
+    def SetTrueParameters(self, plant_context: Context) -> None:
+        """Copies the true arm's parameters from ``plant_context`` (of the same
+        plant); θ is re-read from them, θ = regressor.parameters(context)."""
+        # Parameters only: the analysis context's state is set per call.
+        self._plant_context.get_mutable_parameters().SetFrom(
+            plant_context.get_parameters()
+        )
+        self._theta = self._regressor.parameters(self._plant_context)
+
+
 @dataclasses.dataclass(slots=True)
 class _Signals:
     """What τ and θ̂' share at one context (one cache entry)."""
@@ -47,7 +65,7 @@ class _Signals:
     theta_hat_dot: np.ndarray
 
 
-class ConstrainedAdaptiveController(LeafSystem):
+class ConstrainedAdaptiveController(TrueModel, LeafSystem):
     """τ = Yd θ̂ + Kr r + Ke(e) e + (kn ρ1² + ρ2) r, θ̂' = Γ Ydᵀ r.
 
     .. pydrake_system::
@@ -86,7 +104,9 @@ class ConstrainedAdaptiveController(LeafSystem):
         advance (Yd depends on time only), e.g. a table precomputed along
         it; by default Yd is computed online from the desired input ports.
     theta : the true θ for the analysis ports; by default read from the
-        plant through ``regressor.parameters``.
+        plant through ``regressor.parameters``. A true arm other than the
+        plant's defaults is given by :meth:`SetTrueParameters` (which then
+        replaces ``theta``), e.g. by :func:`blf_drake.simulation.Simulate`.
     """
 
     def __init__(

@@ -1,10 +1,14 @@
-"""What a real robot adds to the model: measurement noise and torque limits.
+"""What a real robot adds to the model: measurement noise, torque limits,
+and a true arm other than the nominal one.
 
-(A different true arm — its parameters scaled, or a payload picked up at a
-given time — is a change of the plant's parameters in the simulation's
-context: :func:`blf_drake.baselines.scale_parameters` and
-:func:`add_payload` make it, given a root context to change, see the note
-at :func:`add_payload`.)
+A different true arm — its parameters scaled (:func:`scale_true_parameters`),
+or a payload picked up at a given time (:func:`add_payload`) — is a change of
+the plant's parameters in the simulation's context at a given time:
+:class:`TrueArm` lists them as the ``plant_changes`` of
+:func:`blf_drake.simulation.Simulate`, which also gives the new parameters
+to the controllers' analysis models (V, V̇, θ̃ of the true arm). The
+controller itself still starts from the nominal model: θ̂(0) is
+theta_hat0_scale × the nominal θ, and τ never reads the true parameters.
 
 :class:`FaultyController` wraps any controller with the four ports:
 
@@ -23,6 +27,7 @@ computed from what it measures and the τ it asks for.
 from __future__ import annotations
 
 import dataclasses
+import typing
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -38,6 +43,7 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.primitives import Adder, Saturation
 
+from blf_drake.baselines import moving_bodies, scale_parameters
 from blf_drake.control_law import check_vector
 from blf_drake.sampled import check_period
 
@@ -235,11 +241,10 @@ def add_payload(
     The combined inertia about Bo: m = m_B + m_P, m c = m_B c_B + m_P p,
     m G = m_B G_B + m_P (|p|² I − p pᵀ) (unit inertias about Bo).
 
-    Note: :func:`blf_drake.simulation.Simulate` has no hook yet to change
-    the plant's context at a given time, so neither this nor a scaled true
-    arm is a scenario key yet; with one (e.g. ``plant_changes=[(t, f)]``,
-    f(plant, plant_context) applied after ``AdvanceTo(t)``), a payload at
-    time t is ``(t, lambda plant, c: add_payload(plant, c, body, m, p))``.
+    The mass matrix becomes M + m_P J_Pᵀ J_P (J_P: P's translational
+    velocity Jacobian). A payload picked up at time t during a run is the
+    plant change ``(t, lambda plant, c: add_payload(plant, c, body, m, p))``
+    of :func:`blf_drake.simulation.Simulate` (:class:`TrueArm` makes it).
     """
     if not (np.isfinite(mass) and mass >= 0):
         raise ValueError(f"payload mass = {mass}: must be >= 0")
@@ -260,3 +265,122 @@ def add_payload(
             UnitInertia(G[0, 0], G[1, 1], G[2, 2], G[0, 1], G[0, 2], G[1, 2]),
         ),
     )
+
+
+def damped_joints(plant: MultibodyPlant) -> list:
+    """The joints with a velocity (those with a damping), in index order."""
+    return [
+        plant.get_joint(index)
+        for index in plant.GetJointIndices()
+        if plant.get_joint(index).num_velocities() > 0
+    ]
+
+
+def scale_true_parameters(
+    plant: MultibodyPlant, context: Context, scales: typing.Sequence[float]
+) -> None:
+    """Scales the arm's parameters in ``context``, one scale or one per part.
+
+    One value s: :func:`blf_drake.baselines.scale_parameters` (every moving
+    body's mass and rotational inertia and every joint's damping × s, so
+    θ → s θ). Otherwise one value per moving body (:func:`moving_bodies`
+    order: m_B → s_B m_B with its centre of mass and unit inertia kept, so
+    its whole spatial inertia × s_B) followed by one per joint with a
+    velocity (:func:`damped_joints` order: damping × s_j). Every s > 0.
+    """
+    scales = [float(s) for s in scales]
+    bodies, joints = moving_bodies(plant), damped_joints(plant)
+    if len(scales) == 1:
+        scale_parameters(plant, context, scales[0])
+        return
+    if len(scales) != len(bodies) + len(joints):
+        raise ValueError(
+            f"true_theta_scale has {len(scales)} values: give 1, or "
+            f"{len(bodies) + len(joints)} ({len(bodies)} moving bodies, then "
+            f"{len(joints)} joints)"
+        )
+    for i, s in enumerate(scales):
+        if not (np.isfinite(s) and s > 0.0):
+            raise ValueError(f"true_theta_scale[{i}] = {s}: must be > 0")
+    for body, s in zip(bodies, scales, strict=False):
+        M_BBo_B = body.CalcSpatialInertiaInBodyFrame(context)
+        body.SetSpatialInertiaInBodyFrame(
+            context,
+            SpatialInertia(
+                s * M_BBo_B.get_mass(), M_BBo_B.get_com(), M_BBo_B.get_unit_inertia()
+            ),
+        )
+    for joint, s in zip(joints, scales[len(bodies) :], strict=True):
+        joint.SetDampingVector(context, s * joint.GetDampingVector(context))
+
+
+@dataclasses.dataclass(frozen=True)
+class TrueArm:
+    """How the simulated arm differs from the nominal one; defaults: not at all.
+
+    ``theta_scale``: see :func:`scale_true_parameters` (empty: nominal),
+    applied at t = 0. ``payload_mass`` [kg] at ``payload_position`` (in the
+    frame of the last moving body) from ``payload_time`` [s] on
+    (:func:`add_payload`; mass 0: none), after the scaling.
+    """
+
+    theta_scale: tuple[float, ...] = ()
+    payload_mass: float = 0.0
+    payload_time: float = 0.0
+    payload_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def nominal(self) -> bool:
+        return not self.theta_scale and self.payload_mass == 0.0
+
+    def changes(self) -> list[tuple[float, typing.Callable]]:
+        """The ``plant_changes`` of :func:`blf_drake.simulation.Simulate`."""
+        changes: list[tuple[float, typing.Callable]] = []
+        if self.theta_scale:
+            changes.append(
+                (
+                    0.0,
+                    lambda plant, c: scale_true_parameters(plant, c, self.theta_scale),
+                )
+            )
+        if self.payload_mass > 0.0:
+            changes.append(
+                (
+                    self.payload_time,
+                    lambda plant, c: add_payload(
+                        plant,
+                        c,
+                        moving_bodies(plant)[-1],
+                        self.payload_mass,
+                        np.array(self.payload_position),
+                    ),
+                )
+            )
+        return changes
+
+    def segments(
+        self, plant: MultibodyPlant, duration: float
+    ) -> list[tuple[float, Context]]:
+        """[(t_0 = 0, context), (t_1, context), …]: the true parameters in force
+        from each t_k (changes at t ≤ 0 in the first; later ones before
+        ``duration``, each on top of the previous), in new contexts of
+        ``plant``. A sample logged at exactly t_k > 0 belongs to the segment
+        before it (:func:`blf_drake.simulation.Simulate` logs it before the
+        change)."""
+        context = plant.CreateDefaultContext()
+        changes = sorted(self.changes(), key=lambda change: change[0])
+        for _, f in (c for c in changes if c[0] <= 0.0):
+            f(plant, context)
+        segments = [(0.0, context)]
+        for t, f in (c for c in changes if 0.0 < c[0] < duration):
+            context = context.Clone()  # each change on top of the previous
+            f(plant, context)
+            segments.append((float(t), context))
+        return segments
+
+
+def segment_index(times: np.ndarray, segments: typing.Sequence[tuple]) -> np.ndarray:
+    """For each t, the index k of the segment in force: the last k with
+    t_k < t (t_0 = 0 holds from t = 0 on, inclusive)."""
+    starts = np.array([t for t, _ in segments[1:]])
+    return np.searchsorted(starts, np.asarray(times), side="left")

@@ -58,6 +58,7 @@ from blf_drake.control_law import (
     parameter_rate,
     tracking_error,
 )
+from blf_drake.controller import TrueModel
 from blf_drake.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
 
 
@@ -218,7 +219,7 @@ class SampledAdaptiveController(LeafSystem):
         )
 
 
-class SampledConstrainedAdaptiveController(SampledAdaptiveController):
+class SampledConstrainedAdaptiveController(TrueModel, SampledAdaptiveController):
     """The paper's law sampled every T: τ_k = Yd θ̂[k] + Kr r_k + Ke(e_k) e_k + vR,
     θ̂[k+1] = θ̂[k] + T Γ Ydᵀ r_k.
 

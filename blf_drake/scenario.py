@@ -37,6 +37,7 @@ from blf_drake.config import (
     DesignConfig,
     FaultsConfig,
     InitialStateConfig,
+    PayloadConfig,
     Scenario,
     ScenarioError,
     SimulatorSettingsConfig,
@@ -58,7 +59,14 @@ from blf_drake.diagram import (
     MakeClosedLoop,
     MakeRegressor,
 )
-from blf_drake.faults import Faults, FaultyController, replay_lyapunov
+from blf_drake.faults import (
+    Faults,
+    FaultyController,
+    TrueArm,
+    damped_joints,
+    replay_lyapunov,
+    segment_index,
+)
 from blf_drake.simulation import IntegratorSettings, Simulate, SimulationResult
 from blf_drake.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
 
@@ -67,6 +75,7 @@ __all__ = [
     "DesignConfig",
     "FaultsConfig",
     "InitialStateConfig",
+    "PayloadConfig",
     "PreparedScenario",
     "Scenario",
     "ScenarioError",
@@ -98,7 +107,8 @@ class PreparedScenario:
     integrator: IntegratorSettings
     q0: np.ndarray
     v0: np.ndarray
-    #: The arm with its true parameters, for analysis.
+    #: The arm, for analysis: its default parameters are the nominal ones;
+    #: those of the arm simulated are ``true_arm`` (see true_segments).
     plant: MultibodyPlant | None = None
     #: How ρ1, ρ2 were estimated, for ``rho: auto``.
     rho_estimate: RhoEstimate | None = None
@@ -112,9 +122,18 @@ class PreparedScenario:
     notes: dict[str, str] = dataclasses.field(default_factory=dict)
     #: Measurement noise and torque limits (none by default).
     faults: Faults = dataclasses.field(default_factory=Faults)
+    #: How the simulated arm differs from the nominal one (not by default).
+    true_arm: TrueArm = dataclasses.field(default_factory=TrueArm)
 
     #: Yd tables already built, by the duration they cover.
     _tables: dict = dataclasses.field(default_factory=dict, repr=False)
+
+    def true_segments(self, duration: float = math.inf) -> list:
+        """[(t_k, context of ``plant``)]: the true parameters from each t_k on
+        (:meth:`blf_drake.faults.TrueArm.segments`). Every change by default:
+        one at or after a run's end has no sample after it (the sample at
+        t_k is the one before the change), so it changes no analysis."""
+        return self.true_arm.segments(self.plant, duration)
 
     def desired_regressor(self, duration: float) -> DesiredRegressorTable | None:
         """The Yd table for runs up to ``duration`` (None in online mode)."""
@@ -257,6 +276,7 @@ def prepare(scenario: Scenario) -> PreparedScenario:
         sample_period=_sample_period(c),
         notes=notes,
         faults=_prepare_faults(s.faults, n, vector),
+        true_arm=_prepare_true_arm(s.faults, plant, s.duration, vector),
     )
 
 
@@ -274,6 +294,39 @@ def _prepare_faults(f: FaultsConfig, n: int, vector) -> Faults:
         noise_period=period,
         noise_seed=int(f.noise_seed),
         torque_limit=tuple(float(x) for x in limit),
+    )
+
+
+def _prepare_true_arm(
+    f: FaultsConfig, plant: MultibodyPlant, duration: float, vector
+) -> TrueArm:
+    """faults.true_theta_scale and faults.payload, checked against the arm."""
+    scale = f.true_theta_scale
+    if scale:
+        parts = len(baselines.moving_bodies(plant)), len(damped_joints(plant))
+        if len(scale) not in (1, sum(parts)):
+            raise ScenarioError(
+                f"faults.true_theta_scale = {scale}: give 1 value or {sum(parts)} "
+                f"({parts[0]} moving bodies, then {parts[1]} joints)"
+            )
+        for i, value in enumerate(scale):
+            _number(f"faults.true_theta_scale[{i}]", value, positive=True)
+    payload = f.payload
+    mass = _number("faults.payload.mass", payload.mass)
+    if mass < 0:
+        raise ScenarioError(f"faults.payload.mass = {payload.mass}: must be >= 0")
+    time = _number("faults.payload.time", payload.time)
+    if not 0.0 <= time <= duration:
+        raise ScenarioError(
+            f"faults.payload.time = {payload.time}: must be in [0, duration = "
+            f"{duration:g}]"
+        )
+    position = vector("faults.payload.position", payload.position, 3, positive=False)
+    return TrueArm(
+        theta_scale=tuple(float(x) for x in scale),
+        payload_mass=mass,
+        payload_time=time,
+        payload_position=tuple(float(x) for x in position),
     )
 
 
@@ -538,6 +591,7 @@ def _report_baseline(prepared: PreparedScenario, result: SimulationResult) -> di
         prepared.notes.get(result.design, ""),
         _sampling_note(prepared, False),
         _faults_note(prepared, result.V is not None),
+        _true_arm_note(prepared, result, result.V is not None),
     )
     report["message"] = "; ".join(m for m in (report["message"], *notes) if m)
     return report
@@ -570,6 +624,33 @@ def _faults_note(prepared: PreparedScenario, lyapunov: bool = True) -> str:
     return note
 
 
+def _true_arm_note(
+    prepared: PreparedScenario, result: SimulationResult, lyapunov: bool = True
+) -> str:
+    arm = prepared.true_arm
+    if arm.nominal:
+        return ""
+    parts = []
+    if arm.theta_scale:
+        parts.append(f"parameters x {list(arm.theta_scale)}")
+    if arm.payload_mass > 0:
+        parts.append(
+            f"payload {arm.payload_mass:g} kg at {list(arm.payload_position)} on the "
+            f"last link from t = {arm.payload_time:g} s"
+        )
+    note = "true arm: " + ", ".join(parts)
+    if lyapunov:
+        note += "; V, V̇, θ̃ and χ of the true arm"
+    for change in result.plant_changes:
+        if change["V_before"] is not None and lyapunov:
+            note += (
+                f"; V jumps from {change['V_before']:.6g} to "
+                f"{change['V_after']:.6g} at t = {change['time']:g} s, so the "
+                "certified bound from V(0) covers the run only up to then"
+            )
+    return note
+
+
 def report_design(prepared: PreparedScenario, result: SimulationResult) -> dict:
     """The JSON report of one run: metrics, and the theorem checked on it.
 
@@ -581,11 +662,19 @@ def report_design(prepared: PreparedScenario, result: SimulationResult) -> dict:
     if result.design in prepared.baselines:
         return _report_baseline(prepared, result)
     report = design_report(result, prepared.designs[result.design], prepared.gains)
-    notes = (_sampling_note(prepared, True), _faults_note(prepared))
+    notes = (
+        _sampling_note(prepared, True),
+        _faults_note(prepared),
+        _true_arm_note(prepared, result),
+    )
     report["message"] = "; ".join(m for m in (report["message"], *notes) if m)
     if result.Vdot is None or prepared.plant is None:
         return report
-    check = theorem_check(result, prepared.plant, prepared.trajectory, prepared.gains)
+    # χ of the arm simulated: the true parameters in force at each sample.
+    segments = [] if prepared.true_arm.nominal else prepared.true_segments()
+    check = theorem_check(
+        result, prepared.plant, prepared.trajectory, prepared.gains, segments
+    )
     report.update(check)
     problems = []
     if not check["chi_bound_holds"]:
@@ -624,6 +713,7 @@ def run_design(
         prepared.q0,
         prepared.v0,
         prepared.integrator,
+        plant_changes=prepared.true_arm.changes(),
     )
     complete_analysis(prepared, loop, result)
     return result
@@ -643,6 +733,37 @@ def complete_analysis(
     if not loop.loggers:
         return
     if result.design == "slotine_li":
-        baselines.fill_slotine_li_analysis(loop.controller, result, prepared.trajectory)
+        replay, controller = baselines.fill_slotine_li_analysis, loop.controller
     elif result.design in prepared.designs and prepared.faults.active:
-        replay_lyapunov(loop.controller.controller, result, prepared.trajectory)
+        replay, controller = replay_lyapunov, loop.controller.controller
+    else:
+        return
+    if not result.plant_changes:  # one true arm over the run: the controller's
+        replay(controller, result, prepared.trajectory)
+        return
+    # The arm changed during the run: replay each segment with the true
+    # parameters in force there (the sample at a change is the one before).
+    segments = prepared.true_segments()
+    index = segment_index(result.t, segments)
+    pieces = []
+    for k, (_, context) in enumerate(segments):
+        rows = np.flatnonzero(index == k)
+        if rows.size == 0:
+            continue
+        piece = dataclasses.replace(
+            result,
+            **{
+                name: getattr(result, name)[rows]
+                for name in ("t", "q", "v", "qd", "qd_dot", "tau", "theta_hat")
+            },
+            **{name: None for name in ("V", "Vdot")},
+        )
+        if replay is baselines.fill_slotine_li_analysis:
+            piece.e = piece.r = None
+        controller.SetTrueParameters(context)
+        replay(controller, piece, prepared.trajectory)
+        pieces.append(piece)
+    for name in ("e", "r", "V", "Vdot"):
+        if getattr(pieces[0], name) is not None:
+            setattr(result, name, np.concatenate([getattr(p, name) for p in pieces]))
+    controller.SetTrueParameters(segments[-1][1])

@@ -6,20 +6,32 @@ across (the gain is undefined there). A monitor checks every accepted step:
 a barrier design's run is stopped with an error naming the joint and the
 time as soon as any |e_i| ≥ Δ_i; a ``const`` run only records the first
 violation and goes on.
+
+A run may change the true arm: ``plant_changes`` of :func:`Simulate` are
+(t, f) pairs, f(plant, plant_context) changing the plant's parameters in the
+simulation's context at time t (a scaled arm at t = 0, a payload picked up
+later). After each, every system that models the true arm for its analysis
+(a method ``SetTrueParameters(plant_context)``) is given the new parameters,
+so V, V̇ and θ̃ follow the arm actually simulated; τ never reads them.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
+import typing
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.framework import Context, Diagram, EventStatus, System
 
 from blf_drake.diagram import ClosedLoop
 
 STATUSES = ("ok", "constraint_violated", "barrier_crossed", "failed")
+
+#: A change of the true arm: (t, f), f(plant, plant_context) at time t.
+PlantChange = tuple[float, Callable[[typing.Any, Context], None]]
 
 
 @dataclasses.dataclass
@@ -72,6 +84,10 @@ class SimulationResult:
     Ke: np.ndarray | None = None
     V: np.ndarray | None = None
     Vdot: np.ndarray | None = None
+    #: One entry per change of the true arm applied during the run (t > 0):
+    #: {"time", "V_before", "V_after"} (V None without a Lyapunov function).
+    #: The sample logged at that time is the one before the change.
+    plant_changes: list[dict] = dataclasses.field(default_factory=list)
 
 
 class _BarrierMonitor:
@@ -111,8 +127,17 @@ def Simulate(
     q0: np.ndarray,
     v0: np.ndarray,
     integrator: IntegratorSettings | None = None,
+    plant_changes: Sequence[PlantChange] = (),
 ) -> SimulationResult:
-    """Simulates ``loop`` from plant state (q0, v0) and θ̂(0) for ``duration``."""
+    """Simulates ``loop`` from plant state (q0, v0) and θ̂(0) for ``duration``.
+
+    ``plant_changes``: (t, f) pairs; each f(plant, plant_context) changes the
+    true arm at time t (see the module docstring). Those at t ≤ 0 are applied
+    before the run starts (so V(0) is the true arm's); a later one stops the
+    simulator at t (``AdvanceTo(t)``), is applied, and the run goes on, with
+    V just before and after recorded in ``result.plant_changes``. Changes at
+    t ≥ ``duration`` change nothing simulated and are not applied.
+    """
     integrator = integrator or IntegratorSettings()
     diagram, plant, controller = loop.diagram, loop.plant, loop.controller
     simulator = Simulator(diagram)
@@ -121,6 +146,13 @@ def Simulate(
     plant_context = plant.GetMyMutableContextFromRoot(root)
     plant.SetPositions(plant_context, np.asarray(q0, dtype=float))
     plant.SetVelocities(plant_context, np.asarray(v0, dtype=float))
+    changes = sorted(plant_changes, key=lambda change: change[0])
+    initial = [f for t, f in changes if t <= 0.0]
+    later = [(float(t), f) for t, f in changes if 0.0 < t < duration]
+    for f in initial:
+        f(plant, plant_context)
+    if initial:
+        SetTrueParameters(diagram, plant_context)
 
     e0 = loop.tracking_error(root)
     Delta = loop.Delta
@@ -130,18 +162,34 @@ def Simulate(
             f"initial tracking error |e_{i + 1}(0)| = {abs(e0[i]):.6g} must be "
             f"< Delta_{i + 1} = {Delta[i]:.6g}"
         )
-    V_initial = (
-        controller.CalcLyapunovValue(controller.GetMyContextFromRoot(root))
-        if hasattr(controller, "CalcLyapunovValue")
-        else None
-    )
+    has_lyapunov = hasattr(controller, "CalcLyapunovValue")
+
+    def lyapunov_value() -> float | None:
+        if not has_lyapunov:
+            return None
+        return float(
+            controller.CalcLyapunovValue(controller.GetMyContextFromRoot(root))
+        )
+
+    V_initial = lyapunov_value()
 
     monitor = _BarrierMonitor(loop)
     simulator.set_monitor(monitor)
     status, message = "ok", ""
+    applied: list[dict] = []
     start = time.perf_counter()
     try:
         simulator.Initialize()
+        # One simulator over all segments: the monitor, the step count and
+        # the loggers carry over; only the parameters change between them.
+        for t, f in later:
+            simulator.AdvanceTo(t)
+            V_before = lyapunov_value()
+            f(plant, plant_context)
+            SetTrueParameters(diagram, plant_context)
+            applied.append(
+                {"time": t, "V_before": V_before, "V_after": lyapunov_value()}
+            )
         simulator.AdvanceTo(duration)
     except RuntimeError as error:
         if monitor.crossing_message is not None:
@@ -166,8 +214,25 @@ def Simulate(
         wall_time_s=wall_time,
         first_violation_time=monitor.first_violation_time,
         **_time_series(logs, plant.num_positions()),
+        plant_changes=applied,
     )
     return result
+
+
+def SetTrueParameters(system: System, plant_context: Context) -> None:
+    """Gives ``plant_context``'s parameters to every analysis model in ``system``.
+
+    Calls ``SetTrueParameters(plant_context)`` of ``system`` and of every
+    system inside it (recursively through sub-diagrams) that has one: the
+    controllers whose V, V̇ and θ̃ need the true arm. Diagrams are only
+    searched (a wrapper such as FaultyController forwards attributes to its
+    controller, which is reached inside it).
+    """
+    if isinstance(system, Diagram):
+        for subsystem in system.GetSystems():
+            SetTrueParameters(subsystem, plant_context)
+    elif hasattr(system, "SetTrueParameters"):
+        system.SetTrueParameters(plant_context)
 
 
 def _failure_message(loop: ClosedLoop, root_context, error: Exception) -> str:

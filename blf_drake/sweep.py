@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from blf_drake.baselines import moving_bodies
+from blf_drake.faults import damped_joints
 from blf_drake.scenario import (
     PreparedScenario,
     Scenario,
@@ -124,7 +126,12 @@ def run_with_period(
         loop = build_loop(sampled, design, log_period=None)
         loop.stop_at_barrier = True
         return Simulate(
-            loop, duration, prepared.q0, prepared.v0, prepared.integrator
+            loop,
+            duration,
+            prepared.q0,
+            prepared.v0,
+            prepared.integrator,
+            plant_changes=prepared.true_arm.changes(),
         ).status
     if criterion != "lyapunov":
         raise ValueError(f"criterion = '{criterion}': choose one of {CRITERIA}")
@@ -134,7 +141,14 @@ def run_with_period(
         )
     loop = build_loop(sampled, design)
     loop.stop_at_barrier = True
-    result = Simulate(loop, duration, prepared.q0, prepared.v0, prepared.integrator)
+    result = Simulate(
+        loop,
+        duration,
+        prepared.q0,
+        prepared.v0,
+        prepared.integrator,
+        plant_changes=prepared.true_arm.changes(),
+    )
     if result.status != "ok":
         return result.status
     complete_analysis(sampled, loop, result)
@@ -219,6 +233,17 @@ def draw_run(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, dict]:
         low, high = config.theta_hat0_scale
         drawn.theta_hat0_scale = float(rng.uniform(low, high))
         draws["theta_hat0_scale"] = drawn.theta_hat0_scale
+    spread = config.true_theta_spread
+    if spread != 0.0:
+        if not (np.isfinite(spread) and 0.0 < spread < 1.0):
+            raise ScenarioError(
+                f"sweep.true_theta_spread = {spread}: must be in [0, 1)"
+            )
+        plant = prepare(scenario).plant
+        count = len(moving_bodies(plant)) + len(damped_joints(plant))
+        scales = rng.uniform(1.0 - spread, 1.0 + spread, count)
+        drawn.faults.true_theta_scale = scales.tolist()
+        draws["true_theta_scale"] = drawn.faults.true_theta_scale
     noise_seed = int(rng.integers(2**31))
     if scenario.faults.noise_q > 0 or scenario.faults.noise_v > 0:
         drawn.faults.noise_seed = noise_seed
