@@ -167,18 +167,18 @@ class SweepConfig:
     """Optional: what each run of a Monte Carlo sweep draws (uniformly).
 
     ``initial_error``: e_i(0) drawn in ±initial_error · Δ_i (a fraction, in
-    [0, 1); 0: the file's initial state). ``theta_hat0_scale``: [low, high]
-    for θ̂(0) = scale θ (empty: the file's). With noise, every run draws its
-    own noise stream. ``true_theta_spread``: every moving body's mass and
-    rotational inertia and every joint's damping are scaled by its own draw
-    in [1 − spread, 1 + spread] (in [0, 1); 0: the file's
-    ``faults.true_theta_scale``), recorded as the run's ``true_theta_scale``.
-    See :mod:`blf_drake.sweep`.
+    [0, 1); default 0.9; 0: the file's initial state). ``theta_hat0_scale``:
+    [low, high] for θ̂(0) = scale θ (empty: the file's). With noise, every
+    run draws its own noise stream. ``true_theta_spread``: every moving
+    body's mass and rotational inertia and every joint's damping are scaled
+    by its own draw in [1 − spread, 1 + spread] (in [0, 1); default 0.5,
+    ±50 %; 0: the file's ``faults.true_theta_scale``), recorded as the run's
+    ``true_theta_scale``. See :mod:`blf_drake.sweep`.
     """
 
-    initial_error: float = 0.0
+    initial_error: float = 0.9
     theta_hat0_scale: list[float] = dataclasses.field(default_factory=list)
-    true_theta_spread: float = 0.0
+    true_theta_spread: float = 0.5
 
 
 @dataclasses.dataclass
