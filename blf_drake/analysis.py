@@ -15,8 +15,7 @@ from pydrake.systems.framework import Context
 
 from blf_drake.barriers import GainDesign
 from blf_drake.bounds import chi_ratio
-from blf_drake.control_law import ControlGains, beta, gain_condition_margin, rho
-from blf_drake.dynamics import uncertain_dynamics
+from blf_drake.control_law import ControlGains, beta, gain_condition_margin
 from blf_drake.simulation import SimulationResult
 from blf_drake.trajectories import DesiredTrajectory
 
@@ -127,28 +126,15 @@ def true_chi_ratio(
 ) -> np.ndarray:
     """‖χ‖ / (ρ1(‖e‖) ‖e‖ + ρ2(‖e‖) ‖r‖) at each sample, χ of the true arm.
 
-    As :func:`blf_drake.bounds.chi_ratio` (which takes the plant's default
-    parameters), with each sample's χ from the context of ``true_arm`` in
-    force at its time (0 where e = r = 0).
+
+
+
     """
     starts = np.array([t for t, _ in true_arm[1:]])
     # Samples at exactly t_k > 0 were logged before the change at t_k.
     segment = np.searchsorted(starts, result.t, side="left")
-    ratios = np.zeros(len(result.t))
-    for k, t in enumerate(result.t):
-        context = true_arm[segment[k]][1]
-        q, v = result.q[k], result.v[k]
-        qd, qd_dot, qd_ddot = trajectory.Eval(t)
-        chi = uncertain_dynamics(plant, context, q, v, qd, qd_dot, qd_ddot, gains.alpha)
-        e = qd - q
-        r = qd_dot - v + gains.alpha * e
-        s = np.linalg.norm(e)
-        bound = rho(gains.rho1, s) * s + rho(gains.rho2, s) * np.linalg.norm(r)
-        norm_chi = np.linalg.norm(chi)
-        ratios[k] = (
-            norm_chi / bound if bound > 0 else (0.0 if norm_chi == 0 else np.inf)
-        )
-    return ratios
+    contexts = [true_arm[k][1] for k in segment]
+    return chi_ratio(plant, trajectory, gains, result.t, result.q, result.v, contexts)
 
 
 def run_metrics(result: SimulationResult, Delta: np.ndarray) -> dict:

@@ -12,9 +12,11 @@ so that every run says whether the proof's premise held on it.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Context
 
 from blf_drake.control_law import ControlGains, rho
 from blf_drake.dynamics import uncertain_dynamics
@@ -127,14 +129,20 @@ def chi_ratio(
     t: np.ndarray,
     q: np.ndarray,
     v: np.ndarray,
+    contexts: Sequence[Context] | None = None,
 ) -> np.ndarray:
-    """‖χ‖ / (ρ1(‖e‖) ‖e‖ + ρ2(‖e‖) ‖r‖) at each logged sample (0 where e = r = 0)."""
-    context = plant.CreateDefaultContext()
+    """‖χ‖ / (ρ1(‖e‖) ‖e‖ + ρ2(‖e‖) ‖r‖) at each logged sample (0 where e = r = 0).
+
+    χ is evaluated with ``contexts[k]`` of ``plant`` at sample k (the true
+    arm's parameters then), by default with the plant's default parameters.
+    """
+    if contexts is None:
+        contexts = [plant.CreateDefaultContext()] * len(t)
     ratios = np.zeros(len(t))
     for k in range(len(t)):
         qd, qd_dot, qd_ddot = trajectory.Eval(t[k])
         chi = uncertain_dynamics(
-            plant, context, q[k], v[k], qd, qd_dot, qd_ddot, gains.alpha
+            plant, contexts[k], q[k], v[k], qd, qd_dot, qd_ddot, gains.alpha
         )
         e = qd - q[k]
         r = qd_dot - v[k] + gains.alpha * e
