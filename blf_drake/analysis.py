@@ -124,11 +124,8 @@ def true_chi_ratio(
     gains: ControlGains,
     result: SimulationResult,
 ) -> np.ndarray:
-    """‖χ‖ / (ρ1(‖e‖) ‖e‖ + ρ2(‖e‖) ‖r‖) at each sample, χ of the true arm.
-
-
-
-
+    """:func:`blf_drake.bounds.chi_ratio` at each sample, with χ from the
+    context of ``true_arm`` in force at the sample's time (0 where e = r = 0).
     """
     starts = np.array([t for t, _ in true_arm[1:]])
     # Samples at exactly t_k > 0 were logged before the change at t_k.
