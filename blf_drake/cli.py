@@ -188,7 +188,9 @@ def run(args: argparse.Namespace) -> int:
             json.dumps({"scenario": scenario.name, "designs": reports}, indent=2)
         )
     if args.plots:
-        for path in write_figures(prepared, results, args.plots):
+        from blf_drake import plots  # matplotlib only when figures are asked for
+
+        for path in plots.write_scenario_figures(prepared, results, args.plots):
             print(f"wrote {path}")
     if args.html:
         from blf_drake.animation import record_html
@@ -198,45 +200,6 @@ def run(args: argparse.Namespace) -> int:
         )
         print(f"wrote {record_html(prepared, design, args.html)} ({design})")
     return 0
-
-
-def write_figures(prepared, results: dict, folder: Path) -> list[Path]:
-    """The scenario's figures, with the baselines in the comparison ones.
-
-    :func:`blf_drake.plots.write_scenario_figures` draws the gain designs
-    (certified bounds and gain plots need a gain design); the tracking
-    errors, torques and parameter figures are then redrawn with every
-    design, baselines included.
-    """
-    from blf_drake import plots
-
-    paths = []
-    gain_results = {k: r for k, r in results.items() if k in prepared.designs}
-    if prepared.designs:
-        paths = plots.write_scenario_figures(prepared, gain_results, folder)
-    ran = {k: r for k, r in results.items() if len(r.t)}
-    if not prepared.baselines or not ran:
-        return paths
-    folder.mkdir(parents=True, exist_ok=True)
-    name = prepared.scenario.name
-    theta, names = plots.true_parameters(prepared)
-    figures = {
-        "tracking_error": plots.plot_tracking_errors(ran, prepared.Delta, name),
-        "torques": plots.plot_torques(ran, name),
-        **{
-            f"parameters_{design}": plots.plot_parameter_estimates(
-                result, theta, names, name
-            )
-            for design, result in ran.items()
-            if design in prepared.baselines
-        },
-    }
-    for stem, fig in figures.items():
-        path = folder / f"{stem}.png"
-        fig.savefig(path, dpi=plots.DPI)
-        if path not in paths:
-            paths.append(path)
-    return paths
 
 
 def _load(args: argparse.Namespace):

@@ -376,16 +376,20 @@ def write_scenario_figures(
 ) -> list[Path]:
     """Writes every figure of a scenario's runs as PNG in ``folder``.
 
-    ``results`` are runs of ``prepared``'s designs; returns the paths written.
+    ``results`` are runs of ``prepared``'s designs, baselines included: they
+    appear in the tracking-error, torque, parameter (and, with a Lyapunov
+    function of the paper's form, Lyapunov) figures; the certified bounds and
+    the gain-design curves are of the gain designs only. Returns the paths
+    written.
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     name = prepared.scenario.name
     ran = {k: r for k, r in results.items() if len(r.t)}
-    Delta = next(iter(prepared.designs.values())).Delta
+    gain_runs = {k: r for k, r in ran.items() if k in prepared.designs}
     figures: dict[str, Figure] = {}
     if ran:
-        figures["tracking_error"] = plot_tracking_errors(ran, Delta, name)
+        figures["tracking_error"] = plot_tracking_errors(ran, prepared.Delta, name)
         figures["torques"] = plot_torques(ran, name)
         theta, names = true_parameters(prepared)
         for design, result in ran.items():
@@ -396,8 +400,12 @@ def write_scenario_figures(
                 figures[f"lyapunov_{design}"] = plot_lyapunov(
                     result, prepared.gains, name
                 )
-        figures["certified_bounds"] = plot_certified_bounds(ran, prepared.designs, name)
-    figures["gain_designs"] = plot_gain_designs(prepared.designs, title=name)
+    if gain_runs:
+        figures["certified_bounds"] = plot_certified_bounds(
+            gain_runs, prepared.designs, name
+        )
+    if prepared.designs:
+        figures["gain_designs"] = plot_gain_designs(prepared.designs, title=name)
     paths = []
     for stem, fig in figures.items():
         path = folder / f"{stem}.png"

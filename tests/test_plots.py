@@ -214,3 +214,18 @@ def test_an_error_near_its_bound_gets_a_zoomed_inset(paper):
     low, high = sorted(np.abs(inset.get_ylim()))
     peak = max(np.abs(r.e[:, 0]).max() for r in near.values())
     assert low <= 0.8 * Delta[0] + 1e-12 and high >= max(peak, Delta[0])
+
+
+def test_baselines_join_the_comparison_figures(tmp_path):
+    prepared = prepare(load_scenario("compare"))
+    results = {name: run_design(prepared, name, 0.3) for name in ("tan", "idc_exact")}
+    paths = {p.name for p in plots.write_scenario_figures(prepared, results, tmp_path)}
+    assert {
+        "tracking_error.png",
+        "parameters_idc_exact.png",
+        "lyapunov_tan.png",
+    } <= paths
+    assert "lyapunov_idc_exact.png" not in paths  # no Lyapunov function
+    figure = plots.plot_tracking_errors(results, prepared.Delta, "compare")
+    labels = {line.get_label() for line in figure.axes[0].get_lines()}
+    assert {"tan", "idc_exact"} <= labels
