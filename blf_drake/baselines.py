@@ -46,7 +46,7 @@ from pydrake.systems.framework import (
 from pydrake.systems.primitives import ConstantVectorSource
 
 from blf_drake.control_law import check_vector, filtered_error, tracking_error
-from blf_drake.controller import TrueModel
+from blf_drake.controller import DeclareControllerInputPorts, TrueModel
 from blf_drake.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
 
 #: Names of the baseline designs a scenario can list in ``controller.designs``.
@@ -387,19 +387,14 @@ class SlotineLiController(SlotineLiLyapunov, LeafSystem):
             ("Gamma", gains.Gamma, p),
         ):
             check_vector(name, value, size)
-        self._n, self._plant, self._regressor, self._gains = n, plant, regressor, gains
-        self._plant_context = plant.CreateDefaultContext()
-        self._theta = (
-            regressor.parameters(self._plant_context)
-            if theta is None
-            else check_vector("theta", theta, p, positive=False)
-        )
+        self._n, self._gains = n, gains
+        self._InitTrueModel(plant, regressor, theta)
         theta_hat0 = check_vector("theta_hat0", theta_hat0, p, positive=False)
-        self._estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
-        self._desired_state = self.DeclareVectorInputPort("desired_state", 2 * n)
-        self._desired_acceleration = self.DeclareVectorInputPort(
-            "desired_acceleration", n
-        )
+        (
+            self._estimated_state,
+            self._desired_state,
+            self._desired_acceleration,
+        ) = DeclareControllerInputPorts(self, n)
         self.DeclareContinuousState(BasicVector(theta_hat0))
         self._signals_cache = self.DeclareCacheEntry(
             "control signals",

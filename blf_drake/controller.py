@@ -39,6 +39,18 @@ class TrueModel:
     θ̃ = θ − θ̂). Only analysis reads them; τ and θ̂' never do.
     """
 
+    def _InitTrueModel(self, plant: MultibodyPlant, regressor, theta) -> None:
+        """The analysis model: a context of ``plant`` and θ, by default read
+        from it through ``regressor.parameters``."""
+        self._plant = plant
+        self._regressor = regressor
+        self._plant_context = plant.CreateDefaultContext()
+        self._theta = (
+            regressor.parameters(self._plant_context)
+            if theta is None
+            else check_vector("theta", theta, regressor.num_parameters, positive=False)
+        )
+
     def SetTrueParameters(self, plant_context: Context) -> None:
         """Copies the true arm's parameters from ``plant_context`` (of the same
         plant); θ is re-read from them, θ = regressor.parameters(context)."""
@@ -47,6 +59,16 @@ class TrueModel:
             plant_context.get_parameters()
         )
         self._theta = self._regressor.parameters(self._plant_context)
+
+
+def DeclareControllerInputPorts(system: LeafSystem, n: int) -> tuple:
+    """Declares ``estimated_state`` (q, v), ``desired_state`` (qd, qd') and
+    ``desired_acceleration`` (qd'') on ``system``; returns the three ports."""
+    return (
+        system.DeclareVectorInputPort("estimated_state", 2 * n),
+        system.DeclareVectorInputPort("desired_state", 2 * n),
+        system.DeclareVectorInputPort("desired_acceleration", n),
+    )
 
 
 @dataclasses.dataclass(slots=True)
@@ -121,8 +143,6 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
     ):
         super().__init__()
         n = plant.num_velocities()
-        self._plant = plant
-        self._plant_context = plant.CreateDefaultContext()
         p = regressor.num_parameters
         for name, value, size in (
             ("alpha", gains.alpha, n),
@@ -133,21 +153,16 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
         ):
             check_vector(name, value, size)
         self._n = n
-        self._regressor = regressor
         self._design = design
         self._gains = gains
-        self._theta = (
-            regressor.parameters(self._plant_context)
-            if theta is None
-            else check_vector("theta", theta, p, positive=False)
-        )
+        self._InitTrueModel(plant, regressor, theta)
         theta_hat0 = check_vector("theta_hat0", theta_hat0, p, positive=False)
 
-        self._estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
-        self._desired_state = self.DeclareVectorInputPort("desired_state", 2 * n)
-        self._desired_acceleration = self.DeclareVectorInputPort(
-            "desired_acceleration", n
-        )
+        (
+            self._estimated_state,
+            self._desired_state,
+            self._desired_acceleration,
+        ) = DeclareControllerInputPorts(self, n)
         self.DeclareContinuousState(BasicVector(theta_hat0))
 
         desired = {self._desired_state.ticket(), self._desired_acceleration.ticket()}

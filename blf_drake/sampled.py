@@ -58,7 +58,7 @@ from blf_drake.control_law import (
     parameter_rate,
     tracking_error,
 )
-from blf_drake.controller import TrueModel
+from blf_drake.controller import DeclareControllerInputPorts, TrueModel
 from blf_drake.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
 
 
@@ -147,11 +147,11 @@ class SampledAdaptiveController(LeafSystem):
         super().__init__()
         self._n = n
         self._period = check_period(period)
-        self._estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
-        self._desired_state = self.DeclareVectorInputPort("desired_state", 2 * n)
-        self._desired_acceleration = self.DeclareVectorInputPort(
-            "desired_acceleration", n
-        )
+        (
+            self._estimated_state,
+            self._desired_state,
+            self._desired_acceleration,
+        ) = DeclareControllerInputPorts(self, n)
         self._theta_hat_index = self.DeclareDiscreteState(theta_hat0)
         self._tau_index = self.DeclareDiscreteState(n)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._Sample)
@@ -272,15 +272,9 @@ class SampledConstrainedAdaptiveController(TrueModel, SampledAdaptiveController)
             check_vector(name, value, size)
         theta_hat0 = check_vector("theta_hat0", theta_hat0, p, positive=False)
         super().__init__(n, theta_hat0, period)
-        self._plant = plant
-        self._plant_context = plant.CreateDefaultContext()
-        self._regressor, self._design, self._gains = regressor, design, gains
+        self._design, self._gains = design, gains
         self._desired_regressor = desired_regressor
-        self._theta = (
-            regressor.parameters(self._plant_context)
-            if theta is None
-            else check_vector("theta", theta, p, positive=False)
-        )
+        self._InitTrueModel(plant, regressor, theta)
         self._DeclareAnalysisPort(
             "tracking_error", n, lambda c, o: o.SetFromVector(self._Errors(c)[0])
         )
@@ -408,14 +402,8 @@ class SampledSlotineLiController(SlotineLiLyapunov, SampledAdaptiveController):
             check_vector(name, value, size)
         theta_hat0 = check_vector("theta_hat0", theta_hat0, p, positive=False)
         super().__init__(n, theta_hat0, period)
-        self._plant = plant
-        self._plant_context = plant.CreateDefaultContext()
-        self._regressor, self._gains = regressor, gains
-        self._theta = (
-            regressor.parameters(self._plant_context)
-            if theta is None
-            else check_vector("theta", theta, p, positive=False)
-        )
+        self._gains = gains
+        self._InitTrueModel(plant, regressor, theta)
         self._DeclareAnalysisPort(
             "tracking_error", n, lambda c, o: o.SetFromVector(self._Signals(c).e)
         )
