@@ -7,9 +7,9 @@
 # (tan k = 200, log k = 200 Δ² = 0.18, const k = 200). theta_hat(0) = 0, so
 # at first nothing compensates gravity: as the trajectory ramps up, joint 2
 # carries ~30 N·m of gravity load, more than a constant gain holds inside
-# Δ = 0.03 rad. `const` leaves the bound on joint 2 (at about t = 1.6 s, up
-# to 1.33 Δ); the barrier designs raise their gain near the bound and stay
-# inside (tan: 0.79 Δ) while θ̂ learns.
+# Δ = 0.03 rad. `const` leaves the bound on joint 2 (first at t ≈ 1.6 s, up
+# to 1.67 Δ over the 5 s); the barrier designs raise their gain near the
+# bound and stay inside (tan 0.82 Δ, log 0.87 Δ) while θ̂ learns.
 # rho: auto must cover the gravity term G(q) − G(qd) with ρ1 alone when r is
 # small, which gives ρ1 ≈ 94; the robust gain kn ρ1² + ρ2 stays near 33 only
 # with a small kn, and the theorem's condition λmin(Ke α) > 1/(4 kn) holds
