@@ -15,6 +15,7 @@ object with ``num_joints`` and ``Eval(t) -> (qd, qd', qd'')``; two kinds ship:
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import numpy as np
@@ -46,17 +47,22 @@ class SineRamp:
             np.asarray(frequency, dtype=float), self.amplitude.shape
         ).copy()
         self.ramp = float(ramp)
+        self._aw = self.amplitude * self.frequency
+        self._w2 = self.frequency**2
 
     def Eval(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         a, w, b = self.amplitude, self.frequency, self.ramp
-        s, c = np.sin(w * t), np.cos(w * t)
-        g = np.exp(-b * t**3)
-        h = 1.0 - g  # the ramp and its derivatives h', h''
-        h1 = 3.0 * b * t**2 * g
-        h2 = (6.0 * b * t - 9.0 * b**2 * t**4) * g
-        q = a * s * h
-        qd = a * (w * c * h + s * h1)
-        qdd = a * (-(w**2) * s * h + 2.0 * w * c * h1 + s * h2)
+        # The ramp h = 1 − exp(−b t³) and its derivatives are scalars; the
+        # rest is few array operations (this runs at every evaluation).
+        g = math.exp(-b * t**3)
+        h = 1.0 - g
+        h1 = 3.0 * b * t * t * g
+        h2 = (6.0 * b * t - 9.0 * b * b * t**4) * g
+        a_sin = a * np.sin(w * t)
+        aw_cos = self._aw * np.cos(w * t)
+        q = a_sin * h
+        qd = aw_cos * h + a_sin * h1
+        qdd = a_sin * (h2 - self._w2 * h) + aw_cos * (2.0 * h1)
         return q, qd, qdd
 
 

@@ -1,0 +1,58 @@
+"""Desired trajectories: the sine ramp's derivatives, and the Drake source."""
+
+import numpy as np
+import pytest
+from pydrake.symbolic import Expression, Variable, exp, sin
+
+from blf_drake.trajectories import DesiredTrajectorySource, SineRamp
+
+AMPLITUDE = np.array([0.7, 1.2, -0.4])
+FREQUENCY = np.array([1.0, 2.5, 0.3])
+RAMP = 0.3
+
+
+def symbolic_sine_ramp(t_value: float):
+    """qd, qd', qd'' by Drake's symbolic differentiation of the formula."""
+    t = Variable("t")
+    env = {t: t_value}
+    rows = []
+    for a, w in zip(AMPLITUDE, FREQUENCY, strict=True):
+        q = Expression(a) * sin(w * t) * (1 - exp(-RAMP * t**3))
+        qd = q.Differentiate(t)
+        qdd = qd.Differentiate(t)
+        rows.append([q.Evaluate(env), qd.Evaluate(env), qdd.Evaluate(env)])
+    return np.array(rows).T
+
+
+@pytest.mark.parametrize("t", [0.0, 0.37, 1.0, 2.9, 7.5, 20.0])
+def test_sine_ramp_and_its_derivatives_are_exact(t):
+    trajectory = SineRamp(AMPLITUDE, FREQUENCY, RAMP)
+    expected = symbolic_sine_ramp(t)
+    for got, want in zip(trajectory.Eval(t), expected, strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-14)
+
+
+def test_one_frequency_for_all_joints():
+    one = SineRamp(AMPLITUDE, 2.0, RAMP)
+    each = SineRamp(AMPLITUDE, [2.0, 2.0, 2.0], RAMP)
+    for got, want in zip(one.Eval(1.3), each.Eval(1.3), strict=True):
+        np.testing.assert_array_equal(got, want)
+
+
+def test_source_ports_carry_the_trajectory():
+    trajectory = SineRamp(AMPLITUDE, FREQUENCY, RAMP)
+    source = DesiredTrajectorySource(trajectory)
+    context = source.CreateDefaultContext()
+    context.SetTime(1.7)
+    q, qd, qdd = trajectory.Eval(1.7)
+    np.testing.assert_array_equal(
+        source.GetOutputPort("desired_state").Eval(context), np.r_[q, qd]
+    )
+    np.testing.assert_array_equal(
+        source.GetOutputPort("desired_acceleration").Eval(context), qdd
+    )
+    context.SetTime(2.0)  # the cached sample follows the time
+    np.testing.assert_array_equal(
+        source.GetOutputPort("desired_acceleration").Eval(context),
+        trajectory.Eval(2.0)[2],
+    )
