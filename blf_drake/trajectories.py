@@ -15,7 +15,6 @@ object with ``num_joints`` and ``Eval(t) -> (qd, qd', qd'')``; two kinds ship:
 
 from __future__ import annotations
 
-import math
 from typing import Protocol
 
 import numpy as np
@@ -52,9 +51,10 @@ class SineRamp:
 
     def Eval(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         a, w, b = self.amplitude, self.frequency, self.ramp
-        # The ramp h = 1 − exp(−b t³) and its derivatives are scalars; the
-        # rest is few array operations (this runs at every evaluation).
-        g = math.exp(-b * t**3)
+        # The ramp h = 1 − exp(−b t³) and its derivatives are scalars for one
+        # t; the rest is few array operations (this runs at every evaluation).
+        # A column of times (N, 1) broadcasts to (N, n) rows.
+        g = np.exp(-b * t**3)
         h = 1.0 - g
         h1 = 3.0 * b * t * t * g
         h2 = (6.0 * b * t - 9.0 * b * b * t**4) * g

@@ -56,3 +56,12 @@ def test_source_ports_carry_the_trajectory():
         source.GetOutputPort("desired_acceleration").Eval(context),
         trajectory.Eval(2.0)[2],
     )
+
+
+def test_a_column_of_times_broadcasts():
+    trajectory = SineRamp(AMPLITUDE, FREQUENCY, RAMP)
+    times = np.array([0.0, 0.5, 3.0])
+    batch = trajectory.Eval(times[:, None])
+    for k, t in enumerate(times):
+        for got, want in zip(batch, trajectory.Eval(t), strict=True):
+            np.testing.assert_allclose(got[k], want, rtol=1e-15, atol=1e-16)
