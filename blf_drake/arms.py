@@ -10,8 +10,11 @@ from __future__ import annotations
 import importlib.resources
 from pathlib import Path
 
+import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import BodyIndex, SpatialInertia
+from pydrake.systems.framework import Context
 
 MODEL_SUFFIXES = (".urdf", ".sdf")
 
@@ -94,3 +97,50 @@ def check_arm(plant: MultibodyPlant, *, revolute_only: bool = False) -> None:
                 f"joint '{joint.name()}' has no actuator: every joint must be "
                 "driven (add a URDF <transmission> or plant.AddJointActuator)"
             )
+
+
+def moving_bodies(plant: MultibodyPlant) -> list:
+    """The bodies not welded to the world (those whose inertia moves)."""
+    welded = {b.index() for b in plant.GetBodiesWeldedTo(plant.world_body())}
+    return [
+        plant.get_body(BodyIndex(i))
+        for i in range(plant.num_bodies())
+        if BodyIndex(i) not in welded
+    ]
+
+
+def scale_parameters(plant: MultibodyPlant, context: Context, scale: float) -> None:
+    """Multiplies every inertial parameter and damping in ``context`` by ``scale``.
+
+    Every moving body's mass and rotational inertia are multiplied by
+    ``scale`` (its centre of mass is kept), and so is every joint's viscous
+    damping: M → s M, C → s C, G → s G, Fd → s Fd, hence θ → s θ for any
+    regressor linear in the inertial parameters. ``scale`` must be > 0 (at
+    0 the model has no mass).
+    """
+    if not (np.isfinite(scale) and scale > 0.0):
+        raise ValueError(f"model scale = {scale}: must be > 0")
+    for body in moving_bodies(plant):
+        M_BBo_B = body.CalcSpatialInertiaInBodyFrame(context)
+        body.SetSpatialInertiaInBodyFrame(
+            context,
+            SpatialInertia(
+                scale * M_BBo_B.get_mass(),
+                M_BBo_B.get_com(),
+                M_BBo_B.get_unit_inertia(),
+            ),
+        )
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_velocities() > 0:
+            joint.SetDampingVector(context, scale * joint.GetDampingVector(context))
+
+
+def scaled_model_context(plant: MultibodyPlant, scale: float) -> Context:
+    """A new context of ``plant``, its parameters × scale (:func:`scale_parameters`)."""
+    context = plant.CreateDefaultContext()
+    scale_parameters(plant, context, scale)
+    return context
+
+
+# ---------------------------------------------------------- computed torque

@@ -43,7 +43,7 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.primitives import Adder, Saturation
 
-from blf_drake.baselines import moving_bodies, scale_parameters
+from blf_drake.arms import moving_bodies, scale_parameters
 from blf_drake.control_law import check_vector
 from blf_drake.sampled import check_period
 
@@ -281,7 +281,7 @@ def scale_true_parameters(
 ) -> None:
     """Scales the arm's parameters in ``context``, one scale or one per part.
 
-    One value s: :func:`blf_drake.baselines.scale_parameters` (every moving
+    One value s: :func:`blf_drake.arms.scale_parameters` (every moving
     body's mass and rotational inertia and every joint's damping × s, so
     θ → s θ). Otherwise one value per moving body (:func:`moving_bodies`
     order: m_B → s_B m_B with its centre of mass and unit inertia kept, so

@@ -45,11 +45,6 @@ from pydrake.systems.framework import (
 )
 
 from blf_drake.barriers import GainDesign
-from blf_drake.baselines import (
-    SlotineLiGains,
-    SlotineLiLyapunov,
-    slotine_li_signals,
-)
 from blf_drake.control_law import (
     ControlGains,
     check_vector,
@@ -60,6 +55,11 @@ from blf_drake.control_law import (
 )
 from blf_drake.controller import DeclareControllerInputPorts, TrueModel
 from blf_drake.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
+from blf_drake.slotine_li import (
+    SlotineLiGains,
+    SlotineLiLyapunov,
+    slotine_li_signals,
+)
 
 
 def check_period(period: float) -> float:
@@ -380,7 +380,7 @@ class SampledSlotineLiController(SlotineLiLyapunov, SampledAdaptiveController):
         - lyapunov_value
         - lyapunov_rate
 
-    As :class:`blf_drake.baselines.SlotineLiController`; V̇ is with the held
+    As :class:`blf_drake.slotine_li.SlotineLiController`; V̇ is with the held
     τ_k and θ̂ advancing at Γ Yᵀ s evaluated now (see the module).
     """
 

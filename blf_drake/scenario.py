@@ -19,13 +19,10 @@ from pydrake.systems.framework import DiagramBuilder
 
 from blf_drake import baselines, sampled
 from blf_drake.analysis import baseline_report, design_report, theorem_check
+from blf_drake.arms import moving_bodies
+from blf_drake.barrier_filter import BarrierFilterGains
 from blf_drake.barriers import GAIN_DESIGNS, GainDesign, make_gain_design
-from blf_drake.baselines import (
-    BASELINES,
-    BarrierFilterGains,
-    ComputedTorqueGains,
-    SlotineLiGains,
-)
+from blf_drake.baselines import BASELINES, ComputedTorqueGains
 from blf_drake.bounds import RhoEstimate, estimate_rho
 from blf_drake.config import (
     DESIGN_KEYS,
@@ -68,6 +65,7 @@ from blf_drake.faults import (
     segment_index,
 )
 from blf_drake.simulation import IntegratorSettings, Simulate, SimulationResult
+from blf_drake.slotine_li import SlotineLiGains, fill_slotine_li_analysis
 from blf_drake.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
 
 __all__ = [
@@ -303,7 +301,7 @@ def _prepare_true_arm(
     """faults.true_theta_scale and faults.payload, checked against the arm."""
     scale = f.true_theta_scale
     if scale:
-        parts = len(baselines.moving_bodies(plant)), len(damped_joints(plant))
+        parts = len(moving_bodies(plant)), len(damped_joints(plant))
         if len(scale) not in (1, sum(parts)):
             raise ScenarioError(
                 f"faults.true_theta_scale = {scale}: give 1 value or {sum(parts)} "
@@ -727,13 +725,13 @@ def complete_analysis(
     Slotine–Li's analysis ports are not logged by ConnectClosedLoop, and
     under faults the paper controller's own V̇ is at its measured state: V
     and V̇ are then evaluated from the logs, along the true state with the
-    applied τ (:func:`baselines.fill_slotine_li_analysis`,
+    applied τ (:func:`blf_drake.slotine_li.fill_slotine_li_analysis`,
     :func:`faults.replay_lyapunov`).
     """
     if not loop.loggers:
         return
     if result.design == "slotine_li":
-        replay, controller = baselines.fill_slotine_li_analysis, loop.controller
+        replay, controller = fill_slotine_li_analysis, loop.controller
     elif result.design in prepared.designs and prepared.faults.active:
         replay, controller = replay_lyapunov, loop.controller.controller
     else:
@@ -758,7 +756,7 @@ def complete_analysis(
             },
             **{name: None for name in ("V", "Vdot")},
         )
-        if replay is baselines.fill_slotine_li_analysis:
+        if replay is fill_slotine_li_analysis:
             piece.e = piece.r = None
         controller.SetTrueParameters(context)
         replay(controller, piece, prepared.trajectory)

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from blf_drake.baselines import moving_bodies
+from blf_drake.arms import moving_bodies
 from blf_drake.faults import damped_joints
 from blf_drake.scenario import (
     PreparedScenario,

@@ -12,17 +12,9 @@ import pytest
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-from blf_drake.arms import add_arm
-from blf_drake.baselines import (
-    BarrierFilterGains,
-    ComputedTorqueController,
-    ComputedTorqueGains,
-    ControlBarrierFilter,
-    SlotineLiController,
-    SlotineLiGains,
-    scaled_model_context,
-    slotine_li_regressor,
-)
+from blf_drake.arms import add_arm, scaled_model_context
+from blf_drake.barrier_filter import BarrierFilterGains, ControlBarrierFilter
+from blf_drake.baselines import ComputedTorqueController, ComputedTorqueGains
 from blf_drake.diagram import ConnectClosedLoop, MakeArmPlant, MakeRegressor
 from blf_drake.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
 from blf_drake.scenario import (
@@ -35,6 +27,11 @@ from blf_drake.scenario import (
     run_design,
 )
 from blf_drake.simulation import Simulate
+from blf_drake.slotine_li import (
+    SlotineLiController,
+    SlotineLiGains,
+    slotine_li_regressor,
+)
 from blf_drake.trajectories import SineRamp
 
 COMPARE = find_scenario("compare").read_text()

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from blf_drake.baselines import moving_bodies
+from blf_drake.arms import moving_bodies
 from blf_drake.diagram import MakeRegressor
 from blf_drake.faults import damped_joints, scale_true_parameters
 from blf_drake.scenario import (
