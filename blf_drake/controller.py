@@ -77,7 +77,6 @@ class _Signals:
 
     q: np.ndarray
     v: np.ndarray
-    qdd_desired: np.ndarray
     e: np.ndarray
     e_dot: np.ndarray
     r: np.ndarray
@@ -186,9 +185,9 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
             self._MakeValueProducer(self._CalcSignals),
             prerequisites_of_calc={
                 self._estimated_state.ticket(),
+                self._desired_state.ticket(),
                 Yd_ticket,
                 self.xc_ticket(),
-                *desired,
             },
         )
         signals = {self._signals_cache.ticket()}
@@ -229,6 +228,7 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
             "lyapunov_rate",
             1,
             lambda c, out: out.SetAtIndex(0, self.CalcLyapunovRate(c)),
+            {self._signals_cache.ticket(), self._desired_acceleration.ticket()},
         )
 
     @staticmethod
@@ -264,7 +264,7 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
         n, gains = self._n, self._gains
         x = self._estimated_state.Eval(context)
         xd = self._desired_state.Eval(context)
-        qdd = self._desired_acceleration.Eval(context)
+        # qd'' enters τ only through Yd (its own cache, or the table).
         Yd = self._Yd(context)
         q, v = x[:n], x[n:]
         e = tracking_error(xd[:n], q)
@@ -276,7 +276,6 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
             _Signals(
                 q=q,
                 v=v,
-                qdd_desired=qdd,
                 e=e,
                 e_dot=e_dot,
                 r=r,
@@ -322,7 +321,11 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
         alpha = self._gains.alpha
         M_r_dot = (
             inverse_dynamics(
-                plant, plant_context, s.q, s.v, s.qdd_desired + alpha * s.e_dot
+                plant,
+                plant_context,
+                s.q,
+                s.v,
+                self._desired_acceleration.Eval(context) + alpha * s.e_dot,
             )
             - s.tau
         )
