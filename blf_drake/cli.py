@@ -322,10 +322,8 @@ def sweep(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise ScenarioError(f"--workers = {args.workers}: must be >= 1")
 
-    def progress(record):
-        outcome = record["report"]["status"] if "report" in record else "error"
-        print(f"  run {record['run']} {record['design']}: {outcome}", file=sys.stderr)
-
+    designs = args.designs or list(scenario.controller.designs)
+    progress = _SweepProgress(args.runs * len(designs))
     options = dict(
         seed=args.seed, designs=args.designs, path=args.json, progress=progress
     )
@@ -334,7 +332,7 @@ def sweep(args: argparse.Namespace) -> int:
             records = run_sweep(scenario, args.runs, executor=pool, **options)
     else:
         records = run_sweep(scenario, args.runs, **options)
-    designs = args.designs or list(scenario.controller.designs)
+    progress.close()
     print(
         f"scenario {scenario.name}: {args.runs} runs of {scenario.duration:g} s, "
         f"seed {args.seed}"
@@ -344,6 +342,39 @@ def sweep(args: argparse.Namespace) -> int:
         if "error" in record:
             print(f"run {record['run']} {record['design']}: {record['error']}")
     return 0
+
+
+class _SweepProgress:
+    """A progress bar on a terminal (a line per finished run elsewhere)."""
+
+    WIDTH = 30
+
+    def __init__(self, total: int):
+        self._total, self._done, self._failed = total, 0, 0
+        self._bar = sys.stderr.isatty()
+
+    def __call__(self, record: dict) -> None:
+        self._done += 1
+        outcome = record["report"]["status"] if "report" in record else "error"
+        self._failed += outcome in ("error", "failed")
+        if not self._bar:
+            print(
+                f"  run {record['run']} {record['design']}: {outcome}", file=sys.stderr
+            )
+            return
+        filled = self.WIDTH * min(self._done, self._total) // max(self._total, 1)
+        bar = "#" * filled + "-" * (self.WIDTH - filled)
+        print(
+            f"\r  [{bar}] {self._done}/{self._total} simulations, "
+            f"{self._failed} failed",
+            end="",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    def close(self) -> None:
+        if self._bar and self._done:
+            print(file=sys.stderr)
 
 
 def format_sweep_table(summaries) -> str:
