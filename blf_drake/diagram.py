@@ -98,13 +98,15 @@ def ConnectClosedLoop(
     name: str | None = None,
     Delta: np.ndarray | None = None,
     stop_at_barrier: bool | None = None,
+    meshcat: Meshcat | None = None,
 ) -> ClosedLoop:
     """Adds the trajectory source and loggers, connects the loop, builds it.
 
     For a :class:`ConstrainedAdaptiveController`, ``name``, ``Delta`` and
     ``stop_at_barrier`` come from its design; another controller (a
     baseline) must give them, and ``log_analysis`` only where it has the
-    analysis ports.
+    analysis ports. With ``meshcat`` the arm's illustration geometry is
+    drawn there as it moves.
     """
     if isinstance(controller, ConstrainedAdaptiveController):
         design = controller.design
@@ -153,6 +155,13 @@ def ConnectClosedLoop(
             )
             builder.Connect(port, sink.get_input_port())
             loggers[signal] = sink
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(
+            builder,
+            builder.GetSubsystemByName("scene_graph"),
+            meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration),
+        )
     diagram = builder.Build()
     diagram.set_name("closed_loop")
     return ClosedLoop(
@@ -201,13 +210,6 @@ def MakeClosedLoop(
     controller = ConstrainedAdaptiveController(
         plant, Y, design, gains, theta_hat0, desired_regressor=desired_regressor
     )
-    if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(
-            builder,
-            builder.GetSubsystemByName("scene_graph"),
-            meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration),
-        )
     return ConnectClosedLoop(
         builder,
         plant,
@@ -215,4 +217,5 @@ def MakeClosedLoop(
         trajectory,
         log_period=log_period,
         log_analysis=log_analysis,
+        meshcat=meshcat,
     )

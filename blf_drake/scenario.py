@@ -527,15 +527,6 @@ def _build_other_loop(
     )
     if prepared.faults.active:
         controller = FaultyController(controller, prepared.faults)
-    if meshcat is not None:
-        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
-
-        MeshcatVisualizer.AddToBuilder(
-            builder,
-            builder.GetSubsystemByName("scene_graph"),
-            meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration),
-        )
     gain_design = prepared.designs.get(design)
     return ConnectClosedLoop(
         builder,
@@ -547,6 +538,7 @@ def _build_other_loop(
         name=design,
         Delta=prepared.Delta,
         stop_at_barrier=gain_design is not None and gain_design.constrains_error,
+        meshcat=meshcat,
     )
 
 
