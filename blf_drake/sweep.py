@@ -121,25 +121,16 @@ def run_with_period(
     paper's V̇ ≤ −β‖x‖² for log, tan, const; V̇ ≤ 0 for slotine_li ('vdot'
     if it fails); designs without a Lyapunov function are refused.
     """
-    sampled = dataclasses.replace(prepared, sample_period=period)
-    if criterion == "bound":
-        loop = build_loop(sampled, design, log_period=None)
-        loop.stop_at_barrier = True
-        return Simulate(
-            loop,
-            duration,
-            prepared.q0,
-            prepared.v0,
-            prepared.integrator,
-            plant_changes=prepared.true_arm.changes(),
-        ).status
-    if criterion != "lyapunov":
+    if criterion not in CRITERIA:
         raise ValueError(f"criterion = '{criterion}': choose one of {CRITERIA}")
-    if design not in prepared.designs and design != "slotine_li":
+    lyapunov = criterion == "lyapunov"
+    if lyapunov and design not in prepared.designs and design != "slotine_li":
         raise ScenarioError(
             f"design '{design}' has no Lyapunov function: use criterion 'bound'"
         )
-    loop = build_loop(sampled, design)
+    sampled = dataclasses.replace(prepared, sample_period=period)
+    # The bound needs no log (the monitor sees every step); V̇ is read off it.
+    loop = build_loop(sampled, design, **({} if lyapunov else {"log_period": None}))
     loop.stop_at_barrier = True
     result = Simulate(
         loop,
@@ -149,7 +140,7 @@ def run_with_period(
         prepared.integrator,
         plant_changes=prepared.true_arm.changes(),
     )
-    if result.status != "ok":
+    if not lyapunov or result.status != "ok":
         return result.status
     complete_analysis(sampled, loop, result)
     report = report_design(sampled, result)
