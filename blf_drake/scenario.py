@@ -88,6 +88,7 @@ __all__ = [
     "report_design",
     "run_design",
     "shipped_scenarios",
+    "simulate_design",
 ]
 
 
@@ -692,6 +693,17 @@ def run_design(
 
     With ``meshcat`` the arm is drawn there as it moves (e.g. to record it).
     """
+    return simulate_design(prepared, design, duration, meshcat=meshcat)[1]
+
+
+def simulate_design(
+    prepared: PreparedScenario,
+    design: str,
+    duration: float | None = None,
+    *,
+    meshcat: Meshcat | None = None,
+) -> tuple[ClosedLoop, SimulationResult]:
+    """As :func:`run_design`, returning the closed loop too (to look inside)."""
     s = prepared.scenario
     duration = s.duration if duration is None else duration
     # The table serves the paper's designs; the baselines have their own laws.
@@ -706,7 +718,7 @@ def run_design(
         plant_changes=prepared.true_arm.changes(),
     )
     complete_analysis(prepared, loop, result)
-    return result
+    return loop, result
 
 
 def complete_analysis(

@@ -19,14 +19,12 @@ from blf_drake.diagram import MakeRegressor
 from blf_drake.faults import damped_joints, scale_true_parameters
 from blf_drake.scenario import (
     ScenarioError,
-    build_loop,
-    complete_analysis,
     find_scenario,
     parse_scenario,
     prepare,
     report_design,
+    simulate_design,
 )
-from blf_drake.simulation import Simulate
 from blf_drake.sweep import run_sweep
 
 PAPER = find_scenario("paper").read_text()
@@ -46,21 +44,8 @@ def paper(extra: str, duration: float):
 
 
 def run(prepared, design="tan"):
-    """(loop, result): as run_design, keeping the loop to look inside it."""
-    duration = prepared.scenario.duration
-    # The Yd table serves the paper's designs only (as in run_design).
-    table = prepared.desired_regressor(duration) if design in prepared.designs else None
-    loop = build_loop(prepared, design, desired_regressor=table)
-    result = Simulate(
-        loop,
-        duration,
-        prepared.q0,
-        prepared.v0,
-        prepared.integrator,
-        plant_changes=prepared.true_arm.changes(),
-    )
-    complete_analysis(prepared, loop, result)
-    return loop, result
+    """(loop, result) of the scenario's run of ``design``."""
+    return simulate_design(prepared, design)
 
 
 def lyapunov_value(prepared, context, design, q, v, t, theta_hat):
