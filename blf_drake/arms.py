@@ -1,22 +1,63 @@
-"""Arm models: find a model file and load it into a MultibodyPlant.
+"""Arm models: find a model and load it into a MultibodyPlant.
 
-An arm is named after a file in the project's ``models/`` folder (installed
-as the data package ``blf_drake.models``), e.g. ``two_link_direct_drive``,
-or given as a path to a URDF or SDF file of the user's own.
+An arm comes from one model file or from Drake model directives
+(:class:`ArmSource`). A model file is named after a file in the project's
+``models/`` folder (installed as the data package ``blf_drake.models``),
+e.g. ``two_link_direct_drive``, or given as a path to a URDF or SDF file of
+the user's own. Directives are Drake's ``ModelDirective`` list, as in
+Drake's scenario files (``add_model`` with a ``package://`` URL,
+``add_weld`` of the base to the world, ``add_frame``, ...); a package map
+serves ``package://`` URLs from folders of the user's own. The project's
+models are the package ``blf_drake`` (``package://blf_drake/iiwa14.urdf``).
 """
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import importlib.resources
 from pathlib import Path
 
 import numpy as np
-from pydrake.multibody.parsing import Parser
+from pydrake.multibody.parsing import (
+    ModelDirective,
+    ModelDirectives,
+    PackageMap,
+    Parser,
+    ProcessModelDirectives,
+)
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, SpatialInertia
 from pydrake.systems.framework import Context
 
 MODEL_SUFFIXES = (".urdf", ".sdf")
+#: The package name of the project's own models in ``package://`` URLs.
+MODELS_PACKAGE = "blf_drake"
+
+
+@dataclasses.dataclass
+class ArmSource:
+    """Where an arm comes from: one model file, or Drake model directives.
+
+    Exactly one of ``arm`` (a shipped model name or a model file path) and
+    ``directives`` is given. ``package_map`` maps package names to folders;
+    each replaces a package of that name the parser already knows (Drake's
+    remote ``drake_models`` included). Relative paths (``arm``, the
+    folders of ``package_map``, a plain path in an ``add_model``) start at
+    ``folder``, the scenario file's folder.
+    """
+
+    arm: str = ""
+    directives: list[ModelDirective] = dataclasses.field(default_factory=list)
+    package_map: dict[str, str] = dataclasses.field(default_factory=dict)
+    folder: str = "."
+
+    def describe(self) -> str:
+        """A short name for tables: the model file's, or the models added."""
+        if not self.directives:
+            return self.arm
+        names = [d.add_model.name for d in self.directives if d.add_model]
+        return "directives: " + ", ".join(names) if names else "directives"
 
 
 def shipped_models() -> list[str]:
@@ -27,21 +68,33 @@ def shipped_models() -> list[str]:
     )
 
 
-def find_model(arm: str) -> Path:
-    """Returns the model file for a shipped model name or a file path."""
-    folder = importlib.resources.files("blf_drake.models")
+def shipped_models_folder() -> Path:
+    """The folder of the shipped models (the package ``blf_drake``)."""
+    return Path(str(importlib.resources.files("blf_drake.models")))
+
+
+def find_model(arm: str, folder: str = ".") -> Path:
+    """Returns the model file for a shipped model name or a file path.
+
+    A relative path starts at ``folder``.
+    """
+    if not arm:
+        raise ValueError(
+            "arm = '': give a shipped model "
+            f"({', '.join(shipped_models())}) or a .urdf/.sdf file"
+        )
     for suffix in MODEL_SUFFIXES:
-        candidate = folder / f"{arm}{suffix}"
+        candidate = shipped_models_folder() / f"{arm}{suffix}"
         if candidate.is_file():
-            return Path(str(candidate))
-    path = Path(arm).expanduser()
+            return candidate
+    path = Path(folder) / Path(arm).expanduser()
     if path.suffix.lower() not in MODEL_SUFFIXES:
         raise ValueError(
             f"arm = '{arm}': not a shipped model ({', '.join(shipped_models())}) "
             "nor a .urdf/.sdf file"
         )
     if not path.is_file():
-        raise ValueError(f"arm = '{arm}': model file not found")
+        raise ValueError(f"arm = '{arm}': model file not found ({path})")
     try:
         path.read_bytes()
     except OSError as error:
@@ -49,15 +102,145 @@ def find_model(arm: str) -> Path:
     return path
 
 
-def add_arm(plant: MultibodyPlant, arm: str) -> Path:
-    """Parses the arm into ``plant`` (not finalized); returns the model file."""
-    path = find_model(arm)
+def add_arm(plant: MultibodyPlant, arm: str | ArmSource) -> None:
+    """Parses the arm into ``plant`` (not finalized).
+
+    ``arm`` is a shipped model name or a model file path, or an
+    :class:`ArmSource`. Errors are ValueErrors naming the scenario field.
+    """
+    source = arm if isinstance(arm, ArmSource) else ArmSource(arm=arm)
+    if bool(source.arm) == bool(source.directives):
+        raise ValueError(
+            "give exactly one of arm (a model file) and directives (Drake model "
+            "directives)"
+            + (", not both" if source.arm else "")
+        )
+    parser = Parser(plant)
+    _apply_package_map(parser.package_map(), source)
+    if source.arm:
+        path = find_model(source.arm, source.folder)
+        try:
+            parser.AddModels(str(path))
+        except Exception as error:  # Drake raises RuntimeError with its text
+            raise ValueError(
+                f"arm = '{source.arm}': cannot parse the model ({_first_line(error)})"
+            ) from None
+        return
+    _add_directives(plant, parser, source)
+
+
+def _first_line(error: Exception) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
+def _apply_package_map(package_map: PackageMap, source: ArmSource) -> None:
+    """The project's models as ``blf_drake``, then the user's packages."""
+    packages = {MODELS_PACKAGE: str(shipped_models_folder())}
+    for name, folder in source.package_map.items():
+        path = (Path(source.folder) / Path(folder).expanduser()).resolve()
+        if not path.is_dir():
+            raise ValueError(
+                f"package_map.{name} = '{folder}': folder {path} does not exist"
+            )
+        packages[name] = str(path)
+    for name, folder in packages.items():
+        if package_map.Contains(name):
+            # A known package (even Drake's remote drake_models) is replaced.
+            package_map.Remove(name)
+        package_map.Add(name, folder)
+
+
+def _add_directives(plant: MultibodyPlant, parser: Parser, source: ArmSource) -> None:
+    """Checks every directive, then applies them in one call.
+
+    One call, because Drake requires a welded child's model to be added by
+    the same call (else it aborts the process); the checks before it find
+    the directive at fault, which Drake's own errors do not name.
+    """
+    models: list[str] = []
+    directives = [
+        _checked_directive(parser, directive, f"directives[{i}]", source, models)
+        for i, directive in enumerate(source.directives)
+    ]
     try:
-        Parser(plant).AddModels(str(path))
-    except Exception as error:  # Drake raises RuntimeError with the parser's text
-        message = str(error).strip().splitlines()[0] if str(error).strip() else ""
-        raise ValueError(f"arm = '{arm}': cannot parse the model ({message})") from None
-    return path
+        ProcessModelDirectives(ModelDirectives(directives=directives), plant, parser)
+    except Exception as error:  # Drake raises RuntimeError with its text
+        message = _first_line(error).removeprefix("error: ")
+        raise ValueError(
+            f"directives{_culprit(source.directives, message)}: {message}"
+        ) from None
+
+
+def _checked_directive(
+    parser: Parser,
+    directive: ModelDirective,
+    where: str,
+    source: ArmSource,
+    models: list[str],
+) -> ModelDirective:
+    """The directive as Drake takes it (a plain path made a file:// URL);
+    raises for a file that does not resolve or a weld Drake cannot make."""
+    if directive.add_model is not None:
+        models.append(directive.add_model.name)
+        file = directive.add_model.file
+        where += f".add_model.file = '{file}'"
+        if "://" not in file:
+            # A plain path starts at the scenario's folder (Drake needs a URL).
+            path = (Path(source.folder) / Path(file).expanduser()).resolve()
+            if not path.is_file():
+                raise ValueError(f"{where}: {path} not found")
+            return _with_file(directive, path.as_uri())
+        try:
+            parser.package_map().ResolveUrl(file)
+        except Exception as error:
+            text, message = str(error), _first_line(error).removeprefix("error: ")
+            if "download" in text:
+                package = file.split("://", 1)[-1].split("/", 1)[0]
+                raise ValueError(
+                    f"{where}: Drake could not download the remote package "
+                    f"'{package}' (no network?); map it to your own copy with "
+                    f"package_map: {{{package}: <folder>}}"
+                ) from None
+            if "unknown package" in text:
+                message += "; map it to a folder with package_map"
+            raise ValueError(f"{where}: {message}") from None
+    if directive.add_model_instance is not None:
+        models.append(directive.add_model_instance.name)
+    if directive.add_weld is not None:
+        child = directive.add_weld.child
+        scope = child.rsplit("::", 1)[0] if "::" in child else ""
+        nested = any(d.add_directives is not None for d in source.directives)
+        if not nested and scope not in models:
+            raise ValueError(
+                f"{where}.add_weld.child = '{child}': must be a frame of a model "
+                "added before it ('<model name>::<frame>', the model named in an "
+                f"add_model; so far: {', '.join(models) or 'none'})"
+            )
+    return directive
+
+
+def _culprit(directives: list[ModelDirective], message: str) -> str:
+    """'[i]' of the first directive naming the frame in Drake's message."""
+    for i, directive in enumerate(directives):
+        names = []
+        if directive.add_weld is not None:
+            names = [directive.add_weld.parent, directive.add_weld.child]
+        elif directive.add_frame is not None:
+            names = [directive.add_frame.name, directive.add_frame.X_PF.base_frame]
+        for name in names:
+            if name and f"named '{name.rsplit('::', 1)[-1]}'" in message:
+                return f"[{i}]"
+    return ""
+
+
+def _with_file(directive: ModelDirective, uri: str) -> ModelDirective:
+    """A copy of an ``add_model`` directive with its file replaced."""
+    directive = copy.deepcopy(directive)
+    model = directive.add_model
+    model.file = uri
+    directive.add_model = model
+    return directive
 
 
 def check_arm(plant: MultibodyPlant, *, revolute_only: bool = False) -> None:
@@ -70,11 +253,14 @@ def check_arm(plant: MultibodyPlant, *, revolute_only: bool = False) -> None:
         raise ValueError(
             "the arm needs a finalized MultibodyPlant: call plant.Finalize()"
         )
-    floating = [plant.get_body(i).name() for i in plant.GetFloatingBaseBodies()]
-    if floating:
+    if plant.GetFloatingBaseBodies():
+        body = plant.get_body(min(plant.GetFloatingBaseBodies(), key=int))
+        scoped = f"{plant.GetModelInstanceName(body.model_instance())}::{body.name()}"
         raise ValueError(
-            f"floating base: body '{floating[0]}' is free; only fixed-base arms "
-            "are supported (weld the base link to the world)"
+            f"floating base: body '{body.name()}' is free; only fixed-base arms "
+            "are supported: weld the base to the world (in directives, add "
+            f"'- add_weld: {{parent: world, child: {scoped}}}'; in a URDF, a "
+            "fixed joint to a link named world)"
         )
     if plant.num_velocities() == 0:
         raise ValueError("the arm has no joints with degrees of freedom")
@@ -110,13 +296,14 @@ def moving_bodies(plant: MultibodyPlant) -> list:
 
 
 def scale_parameters(plant: MultibodyPlant, context: Context, scale: float) -> None:
-    """Multiplies every inertial parameter and damping in ``context`` by ``scale``.
+    """Multiplies every inertial parameter, damping and rotor inertia by ``scale``.
 
     Every moving body's mass and rotational inertia are multiplied by
-    ``scale`` (its centre of mass is kept), and so is every joint's viscous
-    damping: M → s M, C → s C, G → s G, Fd → s Fd, hence θ → s θ for any
-    regressor linear in the inertial parameters. ``scale`` must be > 0 (at
-    0 the model has no mass).
+    ``scale`` (its centre of mass is kept), and so are every joint's viscous
+    damping and every actuator's rotor inertia (its gear ratio is kept, so
+    its reflected inertia rotor_inertia · gear_ratio² × s too): M → s M,
+    C → s C, G → s G, Fd → s Fd, hence θ → s θ for any regressor linear in
+    the parameters. ``scale`` must be > 0 (at 0 the model has no mass).
     """
     if not (np.isfinite(scale) and scale > 0.0):
         raise ValueError(f"model scale = {scale}: must be > 0")
@@ -134,6 +321,9 @@ def scale_parameters(plant: MultibodyPlant, context: Context, scale: float) -> N
         joint = plant.get_joint(index)
         if joint.num_velocities() > 0:
             joint.SetDampingVector(context, scale * joint.GetDampingVector(context))
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        actuator.SetRotorInertia(context, scale * actuator.rotor_inertia(context))
 
 
 def scaled_model_context(plant: MultibodyPlant, scale: float) -> Context:

@@ -114,6 +114,19 @@ def _scalar(value) -> str:
     return "-" if value is None else f"{value:.4g}"
 
 
+def _effort_cell(report: dict) -> str:
+    """The worst peak |τ_i| / effort limit_i, flagged past 1 ('-': no limits)."""
+    ratios = [
+        (x, i) for i, x in enumerate(report.get("peak_tau_over_effort_limit") or [])
+        if x is not None
+    ]
+    if not ratios:
+        return "-"
+    worst, joint = max(ratios)
+    flag = f" EXCEEDS (joint {joint + 1})" if worst > 1.0 else ""
+    return f"{worst:.2f}{flag}"
+
+
 def format_table(reports: dict[str, dict]) -> str:
     """The comparison table: one row per design, one column per metric."""
     columns = [
@@ -122,6 +135,7 @@ def format_table(reports: dict[str, dict]) -> str:
         ("violated", lambda name, r: "yes" if r["violated"] else "no"),
         ("RMS e_i [rad]", lambda name, r: _vector(r["rms_e"], 4)),
         ("peak |τ_i| [N·m]", lambda name, r: _vector(r["max_abs_tau"], 2)),
+        ("peak τ/limit", lambda name, r: _effort_cell(r)),
         ("V(0)", lambda name, r: _scalar(r["V_initial"])),
         ("V(T)", lambda name, r: _scalar(r["V_final"])),
         ("max V̇", lambda name, r: _scalar(r["max_Vdot"])),
@@ -159,7 +173,7 @@ def run(args: argparse.Namespace) -> int:
             f"({', '.join(prepared.design_names)})"
         )
     print(
-        f"scenario {scenario.name}: arm {scenario.arm}, regressor "
+        f"scenario {scenario.name}: arm {scenario.arm_source().describe()}, regressor "
         f"{scenario.regressor} ({len(prepared.gains.Gamma)} parameters), "
         f"{scenario.duration:g} s"
     )

@@ -13,17 +13,25 @@ against the arm by :func:`blf_drake.scenario.prepare`. Errors are
 
 import dataclasses
 import importlib.resources
+import types
 import typing
 from pathlib import Path
 
 import yaml
-from pydrake.common.yaml import yaml_load_data, yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_data, yaml_load_typed
+from pydrake.multibody.parsing import ModelDirective, ModelDirectives
 
+from blf_drake.arms import ArmSource
 from blf_drake.barriers import GAIN_DESIGNS
 
 REGRESSORS = ("paper", "automatic", "automatic_base")
 DESIRED_REGRESSORS = ("table", "online")
 TRAJECTORY_KINDS = ("sine_ramp", "piecewise_polynomial")
+#: Trajectory keys that take one number for all joints as well as a list.
+SCALAR_OR_LIST = ("frequency", "offset")
+#: The keys of one Drake ModelDirective (each entry has exactly one), and
+#: their types.
+DIRECTIVE_KEYS = {f.name: f.type for f in ModelDirective.__fields__}
 
 
 class ScenarioError(ValueError):
@@ -32,8 +40,9 @@ class ScenarioError(ValueError):
 
 @dataclasses.dataclass
 class TrajectoryConfig:
-    """``sine_ramp``: qd_i = a_i sin(w_i t)(1 − exp(−b t³)), w in rad/s
-    (one value or one per joint), b = ``ramp`` in 1/s³.
+    """``sine_ramp``: qd_i = o_i + a_i sin(w_i t)(1 − exp(−b t³)), w in
+    rad/s (one value or one per joint), b = ``ramp`` in 1/s³, o =
+    ``offset`` the pose it moves about (one value or one per joint; 0).
     ``piecewise_polynomial``: a C² cubic through ``knots`` (one row of n
     positions per entry of ``times``) with zero end velocities, or through
     the rows ``t, q_1, …, q_n`` of the CSV file ``knots_file`` (a path
@@ -45,6 +54,7 @@ class TrajectoryConfig:
     amplitude: list[float] = dataclasses.field(default_factory=list)
     frequency: list[float] = dataclasses.field(default_factory=lambda: [1.0])
     ramp: float = 0.3
+    offset: list[float] = dataclasses.field(default_factory=lambda: [0.0])
     times: list[float] = dataclasses.field(default_factory=list)
     knots: list[list[float]] = dataclasses.field(default_factory=list)
     knots_file: str = ""
@@ -138,7 +148,8 @@ class PayloadConfig:
 class FaultsConfig:
     """Optional; the defaults are no fault. See :mod:`blf_drake.faults`.
 
-    ``torque_limit``: |τ_i| ≤ limit_i (one per joint; empty: none).
+    ``torque_limit``: |τ_i| ≤ limit_i (one per joint; empty: none; the
+    string ``model``: the model's effort limits).
     ``noise_q``, ``noise_v``: standard deviations of Gaussian noise on the
     measured q [rad] and v [rad/s], a new sample every ``noise_period`` s,
     drawn from stream ``noise_seed``.
@@ -146,14 +157,16 @@ class FaultsConfig:
     The true arm may differ from the nominal one the controller starts from
     (θ̂(0) = theta_hat0_scale × nominal θ; its analysis uses the true arm):
     ``true_theta_scale``: empty, the nominal arm; one value s > 0, every
-    moving body's mass and rotational inertia and every joint's damping × s
-    (centres of mass kept, so θ = s θ_nominal); or one value per moving body
-    (in the plant's body order) followed by one per joint with a velocity
-    (its damping). ``payload``: see :class:`PayloadConfig`, applied after
+    moving body's mass and rotational inertia, every joint's damping and
+    every actuator's rotor inertia × s (centres of mass and gear ratios
+    kept, so θ = s θ_nominal); or one value per moving body (in the plant's
+    body order), then one per joint with a velocity (its damping), then one
+    per actuator with a reflected inertia (its rotor inertia; an arm without
+    drives has none). ``payload``: see :class:`PayloadConfig`, applied after
     the scaling.
     """
 
-    torque_limit: list[float] = dataclasses.field(default_factory=list)
+    torque_limit: list[float] | str = dataclasses.field(default_factory=list)
     noise_q: float = 0.0
     noise_v: float = 0.0
     noise_period: float = 1e-3
@@ -170,8 +183,9 @@ class SweepConfig:
     [0, 1); default 0.9; 0: the file's initial state). ``theta_hat0_scale``:
     [low, high] for θ̂(0) = scale θ (empty: the file's). With noise, every
     run draws its own noise stream. ``true_theta_spread``: every moving
-    body's mass and rotational inertia and every joint's damping are scaled
-    by its own draw in [1 − spread, 1 + spread] (in [0, 1); default 0.5,
+    body's mass and rotational inertia, every joint's damping and every
+    rotor inertia (of the actuators that have one) are scaled by its own
+    draw in [1 − spread, 1 + spread] (in [0, 1); default 0.5,
     ±50 %; 0: the file's ``faults.true_theta_scale``), recorded as the run's
     ``true_theta_scale``. See :mod:`blf_drake.sweep`.
     """
@@ -183,7 +197,15 @@ class SweepConfig:
 
 @dataclasses.dataclass
 class Scenario:
+    """A scenario file. The arm is either ``arm`` (a shipped model name or a
+    model file, relative to the scenario file) or ``directives`` (Drake
+    ``ModelDirective`` entries, as in Drake's scenario files), with an
+    optional ``package_map`` {package name: folder relative to the scenario
+    file}; see :class:`blf_drake.arms.ArmSource`."""
+
     arm: str = ""
+    directives: list[ModelDirective] = dataclasses.field(default_factory=list)
+    package_map: dict[str, str] = dataclasses.field(default_factory=dict)
     regressor: str = "paper"
     duration: float = 10.0
     trajectory: TrajectoryConfig = dataclasses.field(default_factory=TrajectoryConfig)
@@ -201,6 +223,26 @@ class Scenario:
     #: folder that relative paths in it start from.
     name: str = dataclasses.field(default="", metadata={"yaml": False})
     folder: str = dataclasses.field(default=".", metadata={"yaml": False})
+
+    def arm_source(self) -> ArmSource:
+        """Where the arm comes from, relative paths starting at the file's folder."""
+        return ArmSource(self.arm, self.directives, self.package_map, self.folder)
+
+    # Drake's ModelDirective does not pickle (a sweep sends scenarios to
+    # worker processes): the directives travel as their YAML.
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["directives"] = yaml_dump_typed(
+            ModelDirectives(directives=self.directives)
+        )
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        state = dict(state)
+        state["directives"] = yaml_load_typed(
+            schema=ModelDirectives, data=state["directives"]
+        ).directives
+        self.__dict__.update(state)
 
 
 # ---------------------------------------------------------------- loading
@@ -253,10 +295,11 @@ def parse_scenario(text: str) -> Scenario:
     if not isinstance(raw, dict):
         raise ScenarioError(f"scenario must be a mapping of keys, not {raw!r}")
     _check_shape(Scenario, raw, "")
-    # One frequency for all joints may be written as a plain number.
+    # One frequency or offset for all joints may be written as a plain number.
     trajectory = raw.get("trajectory", {})
-    if isinstance(trajectory.get("frequency"), int | float):
-        trajectory["frequency"] = [trajectory["frequency"]]
+    for key in SCALAR_OR_LIST:
+        if isinstance(trajectory.get(key), int | float):
+            trajectory[key] = [trajectory[key]]
     try:
         # (Key order is kept: designs run and print in the order written.)
         return yaml_load_typed(
@@ -288,9 +331,47 @@ def _check_shape(schema, raw, path: str) -> None:
         _check_value(fields[key], value, where)
 
 
+def _check_drake_keys(kind, value, where: str) -> None:
+    """Unknown keys in a directive's mapping (Drake's own types check values)."""
+    # A directive's field is typing.Optional[AddModel] and the like.
+    kind = next((k for k in typing.get_args(kind) if hasattr(k, "__fields__")), kind)
+    if not hasattr(kind, "__fields__"):
+        return
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{where} = {value!r}: must be a mapping of keys")
+    known = [f.name for f in kind.__fields__]
+    for key in value:
+        if key not in known:
+            raise ScenarioError(
+                f"unknown key '{where}.{key}' (known here: {', '.join(known)})"
+            )
+
+
 def _check_value(kind, value, where: str) -> None:
     origin = typing.get_origin(kind)
-    if dataclasses.is_dataclass(kind):
+    if origin is types.UnionType:
+        errors = []
+        for option in typing.get_args(kind):
+            try:
+                _check_value(option, value, where)
+                return
+            except ScenarioError as error:
+                errors.append(str(error).removeprefix(f"{where} = {value!r}: "))
+        raise ScenarioError(f"{where} = {value!r}: {' or '.join(errors)}")
+    if kind is ModelDirective:
+        if not isinstance(value, dict) or len(value) != 1:
+            raise ScenarioError(
+                f"{where} = {value!r}: must be one directive, a mapping with one of "
+                f"the keys {', '.join(DIRECTIVE_KEYS)}"
+            )
+        (key,) = value
+        if key not in DIRECTIVE_KEYS:
+            raise ScenarioError(
+                f"{where}: unknown directive '{key}' (known: "
+                f"{', '.join(DIRECTIVE_KEYS)})"
+            )
+        _check_drake_keys(DIRECTIVE_KEYS[key], value[key], f"{where}.{key}")
+    elif dataclasses.is_dataclass(kind):
         if not isinstance(value, dict):
             raise ScenarioError(f"{where} = {value!r}: must be a mapping of keys")
         _check_shape(kind, value, where + ".")
@@ -302,7 +383,7 @@ def _check_value(kind, value, where: str) -> None:
             _check_value(item_kind, item, f"{where}.{key}")
     elif origin is list:
         item_kind = typing.get_args(kind)[0]
-        if where.endswith("frequency") and isinstance(value, int | float):
+        if where.endswith(SCALAR_OR_LIST) and isinstance(value, int | float):
             return
         if not isinstance(value, list):
             raise ScenarioError(f"{where} = {value!r}: must be a list")

@@ -247,8 +247,9 @@ class BatchedJointTorqueRegressor:
 
     (L(x) I = I x), and each joint i on C's path to the world takes
     âᵢ · n + (âᵢ × (p_Co − p_Mᵢ)) · f (revolute) or âᵢ · f (prismatic) of
-    it into τ_i. Damping columns are Y[i, d_i] = v_i, as in the regressor.
-    Kinematics and gravity are the plant's when this object is built.
+    it into τ_i. Damping columns are Y[i, d_i] = v_i and reflected-inertia
+    columns Y[i, r_i] = vd_i, as in the regressor. Kinematics and gravity
+    are the plant's when this object is built.
 
     Raises
     ------
@@ -264,17 +265,23 @@ class BatchedJointTorqueRegressor:
         self._n = plant.num_velocities()
         self._gravity = plant.gravity_field().gravity_vector().copy()
         # Where each full column lands in the output (−1: not a base column).
-        position = np.full(10 * len(regressor.bodies) + len(regressor.joints), -1)
+        # Full columns: 10 per body, then per joint damping, then reflected.
+        num_inertial, num_joints = 10 * len(regressor.bodies), len(regressor.joints)
+        position = np.full(num_inertial + 2 * num_joints, -1)
         position[regressor.columns] = np.arange(len(regressor.columns))
         self._p = len(regressor.columns)
         block_of_body = {
             body.index(): 10 * k for k, body in enumerate(regressor.bodies)
         }
-        self._damping = [
-            (joint.velocity_start(), position[10 * len(regressor.bodies) + j])
-            for j, joint in enumerate(regressor.joints)
-            if position[10 * len(regressor.bodies) + j] >= 0
-        ]
+        # (velocity index, output column) of the damping and reflected columns.
+        self._damping, self._reflected = (
+            [
+                (joint.velocity_start(), position[start + j])
+                for j, joint in enumerate(regressor.joints)
+                if position[start + j] >= 0
+            ]
+            for start in (num_inertial, num_inertial + num_joints)
+        )
         inboard = {
             plant.get_joint(j).child_body().index(): plant.get_joint(j)
             for j in plant.GetJointIndices()
@@ -378,6 +385,8 @@ class BatchedJointTorqueRegressor:
                 Y[:, link.rows, link.out_columns] = block[:, :, link.local_columns]
         for i, column in self._damping:
             Y[:, i, column] = v[:, i]
+        for i, column in self._reflected:
+            Y[:, i, column] = vd[:, i]
 
 
 def _body_block(link, kinematics, joint_axis, joint_origin) -> np.ndarray:

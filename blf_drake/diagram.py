@@ -19,7 +19,7 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSyst
 from pydrake.systems.primitives import MatrixGain, VectorLogSink
 
 from blf_drake import regressor
-from blf_drake.arms import add_arm, check_arm
+from blf_drake.arms import ArmSource, add_arm, check_arm
 from blf_drake.barriers import GainDesign
 from blf_drake.control_law import ControlGains
 from blf_drake.controller import ConstrainedAdaptiveController
@@ -65,8 +65,12 @@ class ClosedLoop:
         return qd - plant.GetPositions(plant.GetMyContextFromRoot(root_context))
 
 
-def MakeArmPlant(builder: DiagramBuilder, arm: str) -> MultibodyPlant:
-    """Adds a continuous-time plant of the arm (finalized) and a SceneGraph."""
+def MakeArmPlant(builder: DiagramBuilder, arm: str | ArmSource) -> MultibodyPlant:
+    """Adds a continuous-time plant of the arm (finalized) and a SceneGraph.
+
+    ``arm``: a shipped model name, a model file, or an :class:`ArmSource`
+    (e.g. Drake model directives with a package map).
+    """
     plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     plant.set_name("plant")
     add_arm(plant, arm)
@@ -177,7 +181,7 @@ def ConnectClosedLoop(
 
 
 def MakeClosedLoop(
-    arm: str,
+    arm: str | ArmSource,
     trajectory: DesiredTrajectory,
     design: GainDesign,
     gains: ControlGains,

@@ -276,33 +276,76 @@ def damped_joints(plant: MultibodyPlant) -> list:
     ]
 
 
+class TrueThetaParts(typing.NamedTuple):
+    """The parts of an arm that ``true_theta_scale`` scales one by one."""
+
+    #: :func:`blf_drake.arms.moving_bodies` (their spatial inertia).
+    bodies: list
+    #: :func:`damped_joints` (their damping).
+    joints: list
+    #: The actuators whose default reflected inertia is not zero (their rotor
+    #: inertia), in actuator index order.
+    actuators: list
+
+    @property
+    def total(self) -> int:
+        """How many per-part scales the arm takes."""
+        return len(self.bodies) + len(self.joints) + len(self.actuators)
+
+    def describe(self) -> str:
+        """E.g. ``2 moving bodies, then 2 joints`` (``, then 2 actuators``)."""
+        text = f"{len(self.bodies)} moving bodies, then {len(self.joints)} joints"
+        if self.actuators:
+            text += f", then {len(self.actuators)} actuators with a rotor inertia"
+        return text
+
+
+def true_theta_parts(plant: MultibodyPlant) -> TrueThetaParts:
+    """The moving bodies, the joints with a velocity, the actuators with a
+    reflected inertia (rotor_inertia · gear_ratio² ≠ 0 in the plant's
+    defaults): the order of per-part scales (:func:`scale_true_parameters`)."""
+    actuators = [
+        plant.get_joint_actuator(index) for index in plant.GetJointActuatorIndices()
+    ]
+    return TrueThetaParts(
+        moving_bodies(plant),
+        damped_joints(plant),
+        [a for a in actuators if a.default_reflected_inertia() != 0.0],
+    )
+
+
 def scale_true_parameters(
     plant: MultibodyPlant, context: Context, scales: typing.Sequence[float]
 ) -> None:
     """Scales the arm's parameters in ``context``, one scale or one per part.
 
     One value s: :func:`blf_drake.arms.scale_parameters` (every moving
-    body's mass and rotational inertia and every joint's damping × s, so
-    θ → s θ). Otherwise one value per moving body (:func:`moving_bodies`
-    order: m_B → s_B m_B with its centre of mass and unit inertia kept, so
-    its whole spatial inertia × s_B) followed by one per joint with a
-    velocity (:func:`damped_joints` order: damping × s_j). Every s > 0.
+    body's mass and rotational inertia, every joint's damping and every
+    actuator's rotor inertia × s, so θ → s θ). Otherwise one value per part
+    of :func:`true_theta_parts`, in its order: per moving body (m_B → s_B m_B
+    with its centre of mass and unit inertia kept, so its whole spatial
+    inertia × s_B), then per joint with a velocity (damping × s_j), then per
+    actuator with a reflected inertia (rotor inertia × s_a, gear ratio kept,
+    so reflected inertia × s_a). An arm without rotor inertias takes one
+    value per body and per joint. Every s > 0.
     """
     scales = [float(s) for s in scales]
-    bodies, joints = moving_bodies(plant), damped_joints(plant)
+    parts = true_theta_parts(plant)
     if len(scales) == 1:
         scale_parameters(plant, context, scales[0])
         return
-    if len(scales) != len(bodies) + len(joints):
+    if len(scales) != parts.total:
         raise ValueError(
             f"true_theta_scale has {len(scales)} values: give 1, or "
-            f"{len(bodies) + len(joints)} ({len(bodies)} moving bodies, then "
-            f"{len(joints)} joints)"
+            f"{parts.total} ({parts.describe()})"
         )
     for i, s in enumerate(scales):
         if not (np.isfinite(s) and s > 0.0):
             raise ValueError(f"true_theta_scale[{i}] = {s}: must be > 0")
-    for body, s in zip(bodies, scales, strict=False):
+    body_scales = scales[: len(parts.bodies)]
+    joint_scales = scales[len(parts.bodies) : len(parts.bodies) + len(parts.joints)]
+    actuator_scales = scales[len(parts.bodies) + len(parts.joints) :]
+    for body, s in zip(parts.bodies, body_scales, strict=True):
         M_BBo_B = body.CalcSpatialInertiaInBodyFrame(context)
         body.SetSpatialInertiaInBodyFrame(
             context,
@@ -310,8 +353,10 @@ def scale_true_parameters(
                 s * M_BBo_B.get_mass(), M_BBo_B.get_com(), M_BBo_B.get_unit_inertia()
             ),
         )
-    for joint, s in zip(joints, scales[len(bodies) :], strict=True):
+    for joint, s in zip(parts.joints, joint_scales, strict=True):
         joint.SetDampingVector(context, s * joint.GetDampingVector(context))
+    for actuator, s in zip(parts.actuators, actuator_scales, strict=True):
+        actuator.SetRotorInertia(context, s * actuator.rotor_inertia(context))
 
 
 @dataclasses.dataclass(frozen=True)

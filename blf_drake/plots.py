@@ -363,7 +363,7 @@ def plot_certified_bounds(
 
 def true_parameters(prepared: PreparedScenario) -> tuple[np.ndarray, list[str]]:
     """The arm's own θ and its names, read as the controller reads them."""
-    plant = MakeArmPlant(DiagramBuilder(), prepared.scenario.arm)
+    plant = MakeArmPlant(DiagramBuilder(), prepared.scenario.arm_source())
     regressor = MakeRegressor(plant, prepared.scenario.regressor)
     theta = regressor.parameters(plant.CreateDefaultContext())
     return theta, list(regressor.parameter_names)

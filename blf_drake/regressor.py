@@ -1,6 +1,9 @@
 """Linear parameterizations of the arm dynamics, eq. (prop5) of the paper:
 
-    Y(q, v, vd) θ = M(q) vd + C(q, v) v + G(q) + Fd v.
+    Y(q, v, vd) θ = M(q) vd + C(q, v) v + G(q) + Fd v,
+
+M including the actuators' reflected rotor inertias (Drake adds
+rotor_inertia · gear_ratio² to its diagonal).
 
 Each regressor has ``calc(q, v, vd) -> (n, p)``, ``parameters(plant_context)
 -> (p,)`` (the plant's own θ) and ``parameter_names``. The controller uses
@@ -9,7 +12,8 @@ the desired regressor Yd = Y(qd, qd', qd'').
 ``TwoLinkPaperRegressor`` is the paper's closed form for the two-link arm;
 ``JointTorqueRegressor`` is exact for any fixed-base arm of revolute and
 prismatic joints, computed from the plant by automatic differentiation,
-with either the full inertial parameters or a base (identifiable) set.
+with either the full parameters (inertial, damping, reflected inertia) or a
+base (identifiable) set.
 """
 
 from __future__ import annotations
@@ -41,6 +45,18 @@ class TwoLinkPaperRegressor:
 
         Y = [[a1, a2, cos q2 (2 a1 + a2) − sin q2 (2 v1 v2 + v2²), v1, 0],
              [0, a1 + a2, cos q2 a1 + sin q2 v1², 0, v2]].
+
+    A reflected rotor inertia I_r1 on joint 1 adds to M11 only, so p1 absorbs
+    it exactly (p1 is read off M). One on joint 2 adds to M22 only, while p2
+    enters M12 and M22 alike: no θ of this form holds it, and an arm with one
+    is refused (:class:`JointTorqueRegressor` has a column for it).
+
+    Raises
+    ------
+    ValueError
+        If the arm has not two joints, or joint 2's actuator has a reflected
+        inertia (in the plant's defaults, or in the context ``parameters``
+        reads).
     """
 
     parameter_names: ClassVar[list[str]] = ["p1", "p2", "p3", "fd1", "fd2"]
@@ -52,6 +68,7 @@ class TwoLinkPaperRegressor:
                 f"this arm has {plant.num_velocities()} joints (use 'automatic')"
             )
         self._plant = plant
+        _check_paper_rotor_inertia(plant, plant.CreateDefaultContext())
 
     @property
     def num_parameters(self) -> int:
@@ -71,6 +88,7 @@ class TwoLinkPaperRegressor:
     def parameters(self, plant_context: Context) -> np.ndarray:
         """θ read off the plant: p's from M(q) at q2 = 0 and π/2, fd from damping."""
         plant = self._plant
+        _check_paper_rotor_inertia(plant, plant_context)
         q = plant.GetPositions(plant_context).copy()
         M0 = mass_matrix(plant, plant_context, np.array([0.0, 0.0]))
         M90 = mass_matrix(plant, plant_context, np.array([0.0, np.pi / 2]))
@@ -84,6 +102,20 @@ class TwoLinkPaperRegressor:
             if plant.get_joint(j).num_velocities() == 1
         ]
         return np.array([p1, p2, p3, damping[0], damping[1]])
+
+
+def _check_paper_rotor_inertia(plant: MultibodyPlant, plant_context: Context) -> None:
+    """Raises ValueError if joint 2 (velocity 1) has a reflected inertia."""
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        reflected = actuator.calc_reflected_inertia(plant_context)
+        if actuator.joint().velocity_start() == 1 and reflected != 0.0:
+            raise ValueError(
+                f"regressor 'paper': actuator '{actuator.name()}' of joint "
+                f"'{actuator.joint().name()}' has reflected inertia {reflected:g}, "
+                "which adds to M22 alone; the closed form has no parameter for "
+                "it (use regressor 'automatic')"
+            )
 
 
 # Each moving body B contributes θ_B = [m, m c, I_BBo_B] in this order, with
@@ -106,17 +138,30 @@ _BETA_ZERO = 1e-10
 class JointTorqueRegressor:
     r"""The exact regressor of a fixed-base arm, computed from the plant.
 
-    The inverse dynamics with gravity and joint damping,
+    The inverse dynamics with gravity, joint damping and the actuators'
+    reflected rotor inertias,
 
         τ = M(q) vd + C(q, v) v + G(q) + Fd v = Y(q, v, vd) θ,
 
-    is linear in the full parameters θ: for every moving body B (every body
-    not welded to the world) θ_B = [m, m cx, m cy, m cz, Ixx, Iyy, Izz, Ixy,
-    Ixz, Iyz], with c = p_BoBcm_B and the rotational inertia I_BBo_B about
-    the body origin Bo, followed by one viscous damping coefficient per joint.
-    Y = ∂τ/∂θ is then exact at any θ: it is taken by AutoDiffXd through
-    Drake's own inverse dynamics, so no kinematics is re-derived here. The
-    damping columns are Y[i, d_i] = v_i.
+    is linear in the full parameters θ, in this order:
+
+    1. for every moving body B (every body not welded to the world)
+       θ_B = [m, m cx, m cy, m cz, Ixx, Iyy, Izz, Ixy, Ixz, Iyz], with
+       c = p_BoBcm_B and the rotational inertia I_BBo_B about the body
+       origin Bo (names ``link_1.m`` … ``link_1.Iyz``);
+    2. one viscous damping coefficient per joint with a velocity
+       (``joint_1.damping``), whether or not the model gives one;
+    3. one reflected inertia per joint, I_r = Σ rotor_inertia · gear_ratio²
+       over its actuators (``joint_1.reflected_inertia``), whether or not
+       the model gives one: Drake adds I_r vd_i to τ_i (to M's diagonal).
+
+    The parts come in the order of ``true_theta_scale``
+    (:func:`blf_drake.faults.true_theta_parts`). Y = ∂τ/∂θ is exact at any
+    θ: the inertial columns are taken by AutoDiffXd through Drake's own
+    inverse dynamics (with damping and rotor inertias zeroed there), so no
+    kinematics is re-derived here; the damping columns are Y[i, d_i] = v_i
+    and the reflected-inertia columns Y[i, r_i] = vd_i, i the joint's
+    velocity index.
 
     With ``base=True`` the columns are reduced to a base (identifiable) set.
     W = [Y(x_1); …; Y(x_K)] stacked over K random states has rank r; a
@@ -126,7 +171,11 @@ class JointTorqueRegressor:
 
         Y θ = Y_I θ_b,   θ_b = θ_I + β θ_D,
 
-    and ``calc`` returns Y_I (n × r), ``parameters`` returns θ_b.
+    and ``calc`` returns Y_I (n × r), ``parameters`` returns θ_b. Reflected
+    inertias can merge with link inertias: a revolute joint 1's does, with
+    link 1's inertia about the fixed axis 1 (``link_1.Izz + … +
+    joint_1.reflected_inertia`` for an axis along link_1's z), and joint 2's
+    does when axis 2 is perpendicular to axis 1 (the iiwa, the Panda).
 
     Attributes
     ----------
@@ -140,14 +189,16 @@ class JointTorqueRegressor:
     ValueError
         If the plant is not finalized, has a floating base, a joint with
         dofs that is neither revolute nor prismatic, a joint without an
-        actuator, reflected (rotor) inertia, or a force element besides
-        gravity: the model Y θ would not cover those terms.
+        actuator, or a force element besides gravity: the model Y θ would
+        not cover those terms.
 
     Notes
     -----
     Any time step is accepted: inverse dynamics is the continuous model
     whatever the plant's discretization. Kinematics (joint frames) and
-    gravity are those of the plant when the regressor is built.
+    gravity are those of the plant when the regressor is built; masses,
+    inertias, damping, rotor inertias and gear ratios are read from the
+    context given to ``parameters``.
     """
 
     def __init__(self, plant: MultibodyPlant, base: bool = False):
@@ -164,12 +215,26 @@ class JointTorqueRegressor:
             for j in plant.GetJointIndices()
             if plant.get_joint(j).num_velocities() > 0
         ]
-        self._damped_velocities = [joint.velocity_start() for joint in self._joints]
-        full_names = [
-            f"{body_name}.{name}"
-            for body_name in _readable_names(plant, self._bodies)
-            for name in _INERTIAL_NAMES
-        ] + [f"{name}.damping" for name in _readable_names(plant, self._joints)]
+        self._velocities = [joint.velocity_start() for joint in self._joints]
+        # check_arm: every joint with a velocity has one actuator or more.
+        self._actuators_of_joint = [
+            [
+                plant.get_joint_actuator(a)
+                for a in plant.GetJointActuatorIndices()
+                if plant.get_joint_actuator(a).joint().index() == joint.index()
+            ]
+            for joint in self._joints
+        ]
+        joint_names = _readable_names(plant, self._joints)
+        full_names = (
+            [
+                f"{body_name}.{name}"
+                for body_name in _readable_names(plant, self._bodies)
+                for name in _INERTIAL_NAMES
+            ]
+            + [f"{name}.damping" for name in joint_names]
+            + [f"{name}.reflected_inertia" for name in joint_names]
+        )
 
         self._plant_ad = plant.ToAutoDiffXd()
         self._context_ad = self._plant_ad.CreateDefaultContext()
@@ -205,7 +270,8 @@ class JointTorqueRegressor:
 
     @property
     def joints(self) -> list:
-        """The joints with degrees of freedom, in the order of their damping."""
+        """The joints with degrees of freedom, in the order of their damping
+        and reflected-inertia columns."""
         return list(self._joints)
 
     @property
@@ -221,7 +287,6 @@ class JointTorqueRegressor:
         """Returns the plant's θ (or θ_b = θ_I + β θ_D) read from ``plant_context``."""
         plant = self._plant
         plant.ValidateContext(plant_context)
-        _check_no_reflected_inertia(plant, plant_context)
         theta = []
         for body in self._bodies:
             M_BBo_B = body.CalcSpatialInertiaInBodyFrame(plant_context)
@@ -230,6 +295,10 @@ class JointTorqueRegressor:
             theta += [m, *(m * M_BBo_B.get_com())]
             theta += [*I_BBo_B.get_moments(), *I_BBo_B.get_products()]
         theta += [joint.GetDampingVector(plant_context)[0] for joint in self._joints]
+        theta += [
+            sum(a.calc_reflected_inertia(plant_context) for a in actuators)
+            for actuators in self._actuators_of_joint
+        ]
         return self._theta_map @ np.array(theta)
 
     def _seed_inertial_parameters(self) -> None:
@@ -237,8 +306,11 @@ class JointTorqueRegressor:
 
         Inverse dynamics is linear in θ, so its gradient is Y at any value of
         θ: the nominal point m = 1, m c = 0, I_BBo_B = 1 keeps m away from
-        zero (SpatialInertia stores c = h/m and I/m). Damping is zeroed here
-        and its columns added in closed form.
+        zero (SpatialInertia stores c = h/m and I/m). Damping and rotor
+        inertias are zeroed here and their columns added in closed form: as
+        unseeded constants they would not enter the gradient anyway, but
+        zeroed, τ_ad is the inertial part Y_inertial θ_ad alone, value and
+        gradient, and nothing is counted twice whatever reads it.
         """
         num_inertial = 10 * len(self._bodies)
         nominal = (1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0)
@@ -262,6 +334,11 @@ class JointTorqueRegressor:
             self._plant_ad.get_joint(joint.index()).SetDampingVector(
                 self._context_ad, np.zeros(joint.num_velocities())
             )
+        for actuators in self._actuators_of_joint:
+            for actuator in actuators:
+                self._plant_ad.get_joint_actuator(actuator.index()).SetRotorInertia(
+                    self._context_ad, 0.0
+                )
 
     def _calc_full(self, q: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
         plant_ad, context_ad = self._plant_ad, self._context_ad
@@ -269,11 +346,11 @@ class JointTorqueRegressor:
         plant_ad.SetVelocities(context_ad, v)
         plant_ad.CalcForceElementsContribution(context_ad, self._forces_ad)
         tau = plant_ad.CalcInverseDynamics(context_ad, vd, self._forces_ad)
-        Y_damping = np.zeros((len(v), len(self._joints)))
-        Y_damping[self._damped_velocities, np.arange(len(self._joints))] = np.take(
-            v, self._damped_velocities
-        )
-        return np.hstack([ExtractGradient(tau), Y_damping])
+        n, k = len(v), len(self._joints)
+        Y_joints = np.zeros((n, 2 * k))  # damping columns, then reflected inertia
+        Y_joints[self._velocities, np.arange(k)] = np.take(v, self._velocities)
+        Y_joints[self._velocities, k + np.arange(k)] = np.take(vd, self._velocities)
+        return np.hstack([ExtractGradient(tau), Y_joints])
 
     def _find_base_parameters(self, p: int) -> tuple[np.ndarray, np.ndarray]:
         """Returns the independent columns I and the map θ ↦ θ_b = θ_I + β θ_D."""
@@ -391,17 +468,3 @@ def _check_supported(plant: MultibodyPlant) -> None:
             f"force element {', '.join(others)} is not supported: only gravity "
             "and joint damping enter Y θ"
         )
-    _check_no_reflected_inertia(plant, plant.CreateDefaultContext())
-
-
-def _check_no_reflected_inertia(plant: MultibodyPlant, plant_context: Context) -> None:
-    """Drake adds rotor_inertia · gear_ratio² · vd to τ; there is no column for it."""
-    for a in plant.GetJointActuatorIndices():
-        actuator = plant.get_joint_actuator(a)
-        reflected = actuator.calc_reflected_inertia(plant_context)
-        if reflected != 0.0:
-            raise ValueError(
-                f"actuator '{actuator.name()}' of joint '{actuator.joint().name()}' "
-                f"has reflected inertia {reflected:g}: the regressor has no "
-                "column for it (set its rotor inertia to zero)"
-            )

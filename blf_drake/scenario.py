@@ -17,9 +17,8 @@ from pydrake.geometry import Meshcat
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-from blf_drake import baselines, sampled
+from blf_drake import baselines, limits, sampled
 from blf_drake.analysis import baseline_report, design_report, theorem_check
-from blf_drake.arms import moving_bodies
 from blf_drake.barrier_filter import BarrierFilterGains
 from blf_drake.barriers import GAIN_DESIGNS, GainDesign, make_gain_design
 from blf_drake.baselines import BASELINES, ComputedTorqueGains
@@ -60,9 +59,9 @@ from blf_drake.faults import (
     Faults,
     FaultyController,
     TrueArm,
-    damped_joints,
     replay_lyapunov,
     segment_index,
+    true_theta_parts,
 )
 from blf_drake.simulation import IntegratorSettings, Simulate, SimulationResult
 from blf_drake.slotine_li import SlotineLiGains, fill_slotine_li_analysis
@@ -190,7 +189,7 @@ def prepare(scenario: Scenario) -> PreparedScenario:
             f"of {', '.join(DESIRED_REGRESSORS)}"
         )
 
-    plant = _checked(MakeArmPlant, DiagramBuilder(), s.arm)
+    plant = _checked(MakeArmPlant, DiagramBuilder(), s.arm_source())
     n = plant.num_velocities()
     regressor = _checked(MakeRegressor, plant, s.regressor)
     p = regressor.num_parameters
@@ -201,6 +200,8 @@ def prepare(scenario: Scenario) -> PreparedScenario:
     trajectory = _make_trajectory(s.trajectory, n, vector, s.duration, s.folder)
     q0 = vector("initial_state.q", s.initial_state.q, n, positive=False)
     v0 = vector("initial_state.v", s.initial_state.v, n, positive=False)
+    _checked(limits.check_initial_position, plant, q0)
+    _checked(limits.check_trajectory_limits, plant, trajectory, s.duration)
     Delta = vector("controller.Delta", c.Delta, n)
     Gamma = vector("controller.Gamma", c.Gamma, p if len(c.Gamma) != 1 else 1)
     alpha = vector("controller.alpha", c.alpha, n)
@@ -274,19 +275,22 @@ def prepare(scenario: Scenario) -> PreparedScenario:
         Delta=Delta,
         sample_period=_sample_period(c),
         notes=notes,
-        faults=_prepare_faults(s.faults, n, vector),
+        faults=_prepare_faults(s.faults, plant, vector),
         true_arm=_prepare_true_arm(s.faults, plant, s.duration, vector),
     )
 
 
-def _prepare_faults(f: FaultsConfig, n: int, vector) -> Faults:
+def _prepare_faults(f: FaultsConfig, plant: MultibodyPlant, vector) -> Faults:
     for key in ("noise_q", "noise_v"):
         if _number(f"faults.{key}", getattr(f, key)) < 0:
             raise ScenarioError(f"faults.{key} = {getattr(f, key)}: must be >= 0")
     period = _number("faults.noise_period", f.noise_period, positive=True)
-    limit = (
-        () if not f.torque_limit else vector("faults.torque_limit", f.torque_limit, n)
-    )
+    if isinstance(f.torque_limit, str):
+        limit = _model_torque_limit(f.torque_limit, plant)
+    elif f.torque_limit:
+        limit = vector("faults.torque_limit", f.torque_limit, plant.num_velocities())
+    else:
+        limit = ()
     return Faults(
         noise_q=float(f.noise_q),
         noise_v=float(f.noise_v),
@@ -296,17 +300,35 @@ def _prepare_faults(f: FaultsConfig, n: int, vector) -> Faults:
     )
 
 
+def _model_torque_limit(value: str, plant: MultibodyPlant) -> np.ndarray:
+    """``faults.torque_limit: model``: the model's effort limits, all given."""
+    if value != "model":
+        raise ScenarioError(
+            f"faults.torque_limit = '{value}': give one limit per joint, or "
+            "'model' for the model's effort limits"
+        )
+    effort = limits.effort_limits(plant)
+    names = limits.velocity_joint_names(plant)
+    missing = [names[i] for i in np.flatnonzero(~np.isfinite(effort))]
+    if missing:
+        raise ScenarioError(
+            "faults.torque_limit = 'model': the model gives no effort limit for "
+            f"joint {', '.join(repr(m) for m in missing)}; give the limits as a list"
+        )
+    return effort
+
+
 def _prepare_true_arm(
     f: FaultsConfig, plant: MultibodyPlant, duration: float, vector
 ) -> TrueArm:
     """faults.true_theta_scale and faults.payload, checked against the arm."""
     scale = f.true_theta_scale
     if scale:
-        parts = len(moving_bodies(plant)), len(damped_joints(plant))
-        if len(scale) not in (1, sum(parts)):
+        parts = true_theta_parts(plant)
+        if len(scale) not in (1, parts.total):
             raise ScenarioError(
-                f"faults.true_theta_scale = {scale}: give 1 value or {sum(parts)} "
-                f"({parts[0]} moving bodies, then {parts[1]} joints)"
+                f"faults.true_theta_scale = {scale}: give 1 value or {parts.total} "
+                f"({parts.describe()})"
             )
         for i, value in enumerate(scale):
             _number(f"faults.true_theta_scale[{i}]", value, positive=True)
@@ -452,7 +474,13 @@ def _make_trajectory(
             positive=False,
         )
         _number("trajectory.ramp", t.ramp, positive=True)
-        return SineRamp(amplitude, frequency, t.ramp)
+        offset = vector(
+            "trajectory.offset",
+            t.offset,
+            1 if len(t.offset) == 1 else n,
+            positive=False,
+        )
+        return SineRamp(amplitude, frequency, t.ramp, offset)
     if t.kind == "piecewise_polynomial":
         if t.knots_file:
             t = _read_knots_file(t, folder)
@@ -496,7 +524,7 @@ def build_loop(prepared: PreparedScenario, design: str, **kwargs) -> ClosedLoop:
         return _build_other_loop(prepared, design, **kwargs)
     s = prepared.scenario
     return MakeClosedLoop(
-        s.arm,
+        s.arm_source(),
         prepared.trajectory,
         prepared.designs[design],
         prepared.gains,
@@ -520,7 +548,7 @@ def _build_other_loop(
     """
     s = prepared.scenario
     builder = DiagramBuilder()
-    plant = MakeArmPlant(builder, s.arm)
+    plant = MakeArmPlant(builder, s.arm_source())
     regressor = MakeRegressor(plant, s.regressor)
     theta_hat0 = s.theta_hat0_scale * regressor.parameters(plant.CreateDefaultContext())
     controller = _make_controller(
@@ -648,10 +676,31 @@ def report_design(prepared: PreparedScenario, result: SimulationResult) -> dict:
     Where the theorem's conditions did not hold on the run, the message says
     so plainly: V̇ ≤ 0 and the certified bound are then not guaranteed.
     A baseline's report has the same keys, with ``certified_e_bound`` and
-    ``gain_condition_holds`` None (no such certificate).
+    ``gain_condition_holds`` None (no such certificate). Every report has
+    ``peak_tau_over_effort_limit``: max |τ_i| over the model's effort limit
+    of joint i (None where the model gives none).
     """
     if result.design in prepared.baselines:
-        return _report_baseline(prepared, result)
+        report = _report_baseline(prepared, result)
+    else:
+        report = _report_gain_design(prepared, result)
+    report["peak_tau_over_effort_limit"] = (
+        [None] * len(report["max_abs_tau"])
+        if prepared.plant is None
+        else limits.peak_over_effort_limit(prepared.plant, report["max_abs_tau"])
+    )
+    exceeded = [
+        i + 1
+        for i, x in enumerate(report["peak_tau_over_effort_limit"])
+        if x is not None and x > 1.0
+    ]
+    if exceeded:
+        note = f"peak torque exceeds the model's effort limit on joint {exceeded}"
+        report["message"] = "; ".join(m for m in (report["message"], note) if m)
+    return report
+
+
+def _report_gain_design(prepared: PreparedScenario, result: SimulationResult) -> dict:
     report = design_report(result, prepared.designs[result.design], prepared.gains)
     notes = (
         _sampling_note(prepared, True),

@@ -27,8 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from blf_drake.arms import moving_bodies
-from blf_drake.faults import damped_joints
+from blf_drake.faults import true_theta_parts
 from blf_drake.scenario import (
     PreparedScenario,
     Scenario,
@@ -230,8 +229,8 @@ def draw_run(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, dict]:
             raise ScenarioError(
                 f"sweep.true_theta_spread = {spread}: must be in [0, 1)"
             )
-        plant = prepare(scenario).plant
-        count = len(moving_bodies(plant)) + len(damped_joints(plant))
+        # One draw per part: bodies, joints, then actuators with a rotor.
+        count = true_theta_parts(prepare(scenario).plant).total
         scales = rng.uniform(1.0 - spread, 1.0 + spread, count)
         drawn.faults.true_theta_scale = scales.tolist()
         draws["true_theta_scale"] = drawn.faults.true_theta_scale

@@ -4,9 +4,9 @@ The controller needs qd'' as well as (qd, qd'): the desired regressor
 Yd = Y(qd, qd', qd'') is part of the torque. A desired trajectory here is any
 object with ``num_joints`` and ``Eval(t) -> (qd, qd', qd'')``; two kinds ship:
 
-- :class:`SineRamp`: qd_i(t) = a_i sin(w_i t)(1 − exp(−b t³)), with exact
-  derivatives (the classic test trajectory of this literature; the ramp
-  makes qd(0) = qd'(0) = qd''(0) = 0);
+- :class:`SineRamp`: qd_i(t) = o_i + a_i sin(w_i t)(1 − exp(−b t³)), with
+  exact derivatives (the classic test trajectory of this literature, about
+  a pose o; the ramp makes qd(0) = o, qd'(0) = qd''(0) = 0);
 - :class:`DrakeTrajectory`: any Drake ``Trajectory`` (e.g. a
   ``PiecewisePolynomial``), differentiated by Drake.
 
@@ -30,20 +30,25 @@ class DesiredTrajectory(Protocol):
 
 
 class SineRamp:
-    """qd_i(t) = a_i sin(w_i t) (1 − exp(−b t³)) and its two derivatives.
+    """qd_i(t) = o_i + a_i sin(w_i t) (1 − exp(−b t³)) and its two derivatives.
 
     Parameters
     ----------
     amplitude : a_i in rad (or m for a prismatic joint), one per joint.
     frequency : w_i in rad/s, one per joint or one for all.
     ramp : b in 1/s³, > 0.
+    offset : o_i, the pose the arm moves about, one per joint or one for all
+        (default 0).
     """
 
-    def __init__(self, amplitude, frequency, ramp: float):
+    def __init__(self, amplitude, frequency, ramp: float, offset=0.0):
         self.amplitude = np.asarray(amplitude, dtype=float).copy()
         self.num_joints = self.amplitude.size
         self.frequency = np.broadcast_to(
             np.asarray(frequency, dtype=float), self.amplitude.shape
+        ).copy()
+        self.offset = np.broadcast_to(
+            np.asarray(offset, dtype=float), self.amplitude.shape
         ).copy()
         self.ramp = float(ramp)
         self._aw = self.amplitude * self.frequency
@@ -60,7 +65,7 @@ class SineRamp:
         h2 = (6.0 * b * t - 9.0 * b * b * t**4) * g
         a_sin = a * np.sin(w * t)
         aw_cos = self._aw * np.cos(w * t)
-        q = a_sin * h
+        q = self.offset + a_sin * h
         qd = aw_cos * h + a_sin * h1
         qdd = a_sin * (h2 - self._w2 * h) + aw_cos * (2.0 * h1)
         return q, qd, qdd

@@ -7,17 +7,33 @@
   the project's reference notes: seven revolute joints about their local z
   axes, link_0 welded to the world, viscous joint damping 0.5 N m s.
   Inertias are about each link's centre of mass, in the link frame, with
-  zero products of inertia. Gravity acts (Drake's default, -9.81 m/s^2
-  along world z).
+  zero products of inertia; links 2 and 4 have iyy and izz as in Drake's
+  current SDF of the model (an older copy had them the other way round).
+  Gravity acts (Drake's default, -9.81 m/s^2 along world z).
+
+  Drives: every joint has a <transmission> whose actuator carries Drake's
+  <drake:gear_ratio> and <drake:rotor_inertia> (figures of Drake's iiwa 14
+  model, estimated from the DLR LWR III):
+    joints 1-4: gear 160, rotor 1.321e-4 kg m^2 -> reflected 3.38176 kg m^2
+    joint 5:    gear 100, rotor 1.321e-4 kg m^2 -> reflected 1.321 kg m^2
+    joints 6-7: gear 160, rotor 4.54e-5 kg m^2  -> reflected 1.16224 kg m^2
+  Drake adds the reflected inertia rotor_inertia * gear_ratio^2 to the
+  diagonal of M(q) (and to inverse dynamics) as a context parameter
+  (JointActuator.SetRotorInertia / SetGearRatio). It dominates the wrist:
+  without it the smallest eigenvalue of M(q) is about 1e-3 kg m^2, with it
+  about 1.16 kg m^2. blf_drake's exact regressor has a column per joint
+  for it (joint_i.reflected_inertia). <mechanicalReduction> stays 1: Drake takes the
+  gear from <drake:gear_ratio> and warns on any other reduction.
 
   Visuals are plain cylinders from each link origin to the next joint
   (Drake's meshes are not available offline); there is no collision
   geometry.
 
-  End effector: the tool flange frame sits 0.045 m along link_7's z axis
-  (no frame is declared for it here; add a FixedOffsetFrame on link_7).
+  End effector: link_ee, a massless link (no <inertial>) welded to link_7
+  0.045 m along its z axis, is the tool flange frame (weld a tool to it).
+  Drake makes it a body with zero spatial inertia: it adds nothing to M(q).
 -->
-<robot name="iiwa14">
+<robot name="iiwa14" xmlns:drake="http://drake.mit.edu">
   <material name="grey"><color rgba="0.45 0.45 0.45 1"/></material>
   <material name="orange"><color rgba="0.95 0.45 0.1 1"/></material>
   <link name="link_0">
@@ -48,7 +64,7 @@
     <inertial>
       <origin xyz="0.0003 0.059 0.042"/>
       <mass value="6.35"/>
-      <inertia ixx="0.0305" ixy="0" ixz="0" iyy="0.0304" iyz="0" izz="0.011"/>
+      <inertia ixx="0.0305" ixy="0" ixz="0" iyy="0.011" iyz="0" izz="0.0304"/>
     </inertial>
     <visual>
       <origin xyz="0 0.10225 0" rpy="1.5707963267948966 0 0"/>
@@ -72,7 +88,7 @@
     <inertial>
       <origin xyz="0 0.067 0.034"/>
       <mass value="3.5"/>
-      <inertia ixx="0.017" ixy="0" ixz="0" iyy="0.0164" iyz="0" izz="0.006"/>
+      <inertia ixx="0.017" ixy="0" ixz="0" iyy="0.006" iyz="0" izz="0.0164"/>
     </inertial>
     <visual>
       <origin xyz="0 0.09225 0" rpy="1.5707963267948966 0 0"/>
@@ -116,6 +132,7 @@
       <material name="grey"/>
     </visual>
   </link>
+  <link name="link_ee"/>
   <joint name="iiwa_base_weld" type="fixed">
     <parent link="world"/>
     <child link="link_0"/>
@@ -176,6 +193,11 @@
     <limit lower="-3.05433" upper="3.05433" effort="40" velocity="2.35619"/>
     <dynamics damping="0.5"/>
   </joint>
+  <joint name="joint_ee" type="fixed">
+    <parent link="link_7"/>
+    <child link="link_ee"/>
+    <origin xyz="0 0 0.045" rpy="0 0 0"/>
+  </joint>
   <transmission name="transmission_1">
     <type>transmission_interface/SimpleTransmission</type>
     <joint name="joint_1">
@@ -183,6 +205,8 @@
     </joint>
     <actuator name="motor_1">
       <mechanicalReduction>1</mechanicalReduction>
+      <drake:gear_ratio value="160"/>
+      <drake:rotor_inertia value="1.321e-4"/>
     </actuator>
   </transmission>
   <transmission name="transmission_2">
@@ -192,6 +216,8 @@
     </joint>
     <actuator name="motor_2">
       <mechanicalReduction>1</mechanicalReduction>
+      <drake:gear_ratio value="160"/>
+      <drake:rotor_inertia value="1.321e-4"/>
     </actuator>
   </transmission>
   <transmission name="transmission_3">
@@ -201,6 +227,8 @@
     </joint>
     <actuator name="motor_3">
       <mechanicalReduction>1</mechanicalReduction>
+      <drake:gear_ratio value="160"/>
+      <drake:rotor_inertia value="1.321e-4"/>
     </actuator>
   </transmission>
   <transmission name="transmission_4">
@@ -210,6 +238,8 @@
     </joint>
     <actuator name="motor_4">
       <mechanicalReduction>1</mechanicalReduction>
+      <drake:gear_ratio value="160"/>
+      <drake:rotor_inertia value="1.321e-4"/>
     </actuator>
   </transmission>
   <transmission name="transmission_5">
@@ -219,6 +249,8 @@
     </joint>
     <actuator name="motor_5">
       <mechanicalReduction>1</mechanicalReduction>
+      <drake:gear_ratio value="100"/>
+      <drake:rotor_inertia value="1.321e-4"/>
     </actuator>
   </transmission>
   <transmission name="transmission_6">
@@ -228,6 +260,8 @@
     </joint>
     <actuator name="motor_6">
       <mechanicalReduction>1</mechanicalReduction>
+      <drake:gear_ratio value="160"/>
+      <drake:rotor_inertia value="4.54e-5"/>
     </actuator>
   </transmission>
   <transmission name="transmission_7">
@@ -237,6 +271,8 @@
     </joint>
     <actuator name="motor_7">
       <mechanicalReduction>1</mechanicalReduction>
+      <drake:gear_ratio value="160"/>
+      <drake:rotor_inertia value="4.54e-5"/>
     </actuator>
   </transmission>
 </robot>

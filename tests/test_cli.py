@@ -28,7 +28,7 @@ CONTRACT_KEYS = {
     "message",
 }
 # Keys added since, a compatible extension of the contract.
-ADDED_KEYS = {"rms_e"}
+ADDED_KEYS = {"rms_e", "peak_tau_over_effort_limit"}
 THEOREM_KEYS = {
     "chi_bound_holds",
     "worst_chi_ratio",

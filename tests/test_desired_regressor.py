@@ -6,7 +6,7 @@ from importlib.resources import files
 
 import numpy as np
 import pytest
-from arms import random_serial_arm
+from arms import driven_arm, random_serial_arm
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
@@ -49,6 +49,9 @@ ARMS = {
     "random_PPRPRP": lambda: random_serial_arm("PPRPRP", seed=6),
     # First joint on the world frame itself, no welded base.
     "random_on_world_R5": lambda: random_revolute_arm(5, seed=7),
+    # Rotor inertias and gear ratios: reflected-inertia columns Y[i, r_i] = vd_i.
+    "driven_arm": driven_arm,
+    "random_RPRP_drives": lambda: random_serial_arm("RPRP", seed=8, drives=True),
 }
 
 
@@ -80,10 +83,17 @@ def test_batched_regressor_equals_autodiff_regressor(arm, base):
     np.testing.assert_allclose(batched, autodiff, rtol=1e-10, atol=1e-10 * scale)
 
 
-def test_batched_regressor_times_theta_is_inverse_dynamics():
-    """Independent of the AutoDiff path: Y θ against Drake's inverse dynamics."""
-    plant = ARMS["random_PRRP"]()
+@pytest.mark.parametrize("arm", ["random_PRRP", "driven_arm"])
+def test_batched_regressor_times_theta_is_inverse_dynamics(arm):
+    """Independent of the AutoDiff path: Y θ against Drake's inverse dynamics,
+    for the driven arm in a context with other rotor inertias and gear ratios."""
+    plant = ARMS[arm]()
     context = plant.CreateDefaultContext()
+    for k, index in enumerate(plant.GetJointActuatorIndices()):
+        actuator = plant.get_joint_actuator(index)
+        if actuator.default_reflected_inertia() > 0:
+            actuator.SetRotorInertia(context, 3.0e-5 * (k + 1))
+            actuator.SetGearRatio(context, 80.0 + 20.0 * k)
     regressor = JointTorqueRegressor(plant, base=True)
     theta = regressor.parameters(context)
     q, v, vd = random_states(plant, 10, seed=22)

@@ -12,11 +12,13 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
+from arms import DRIVEN_ARM_URDF, driven_arm
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from blf_drake.arms import moving_bodies
+from blf_drake.arms import moving_bodies, scale_parameters
 from blf_drake.diagram import MakeRegressor
-from blf_drake.faults import damped_joints, scale_true_parameters
+from blf_drake.faults import damped_joints, scale_true_parameters, true_theta_parts
+from blf_drake.regressor import JointTorqueRegressor
 from blf_drake.scenario import (
     ScenarioError,
     find_scenario,
@@ -25,7 +27,7 @@ from blf_drake.scenario import (
     report_design,
     simulate_design,
 )
-from blf_drake.sweep import run_sweep
+from blf_drake.sweep import draw_run, run_sweep
 
 PAPER = find_scenario("paper").read_text()
 
@@ -128,6 +130,164 @@ def test_per_part_scales(two_link_plant):
         )
     with pytest.raises(ValueError, match=r"true_theta_scale has 3 values: give 1"):
         scale_true_parameters(plant, context, [1.0, 1.0, 1.0])
+
+
+# ------------------------------------------------- an arm with drives
+
+
+def drive_values(plant, context):
+    """(rotor inertia, gear ratio) of every actuator in ``context``."""
+    return np.array(
+        [
+            (a.rotor_inertia(context), a.gear_ratio(context))
+            for a in map(plant.get_joint_actuator, plant.GetJointActuatorIndices())
+        ]
+    )
+
+
+def test_true_theta_parts(two_link_plant):
+    parts = true_theta_parts(two_link_plant)
+    assert (len(parts.bodies), len(parts.joints), parts.actuators) == (2, 2, [])
+    assert parts.total == 4
+    assert parts.describe() == "2 moving bodies, then 2 joints"
+    # motor_3 of the driven arm is a direct drive (no rotor inertia).
+    parts = true_theta_parts(driven_arm())
+    assert [a.name() for a in parts.actuators] == ["motor_1", "motor_2", "motor_4"]
+    assert parts.total == 4 + 4 + 3
+    assert parts.describe() == (
+        "4 moving bodies, then 4 joints, then 3 actuators with a rotor inertia"
+    )
+
+
+@pytest.mark.parametrize("base", [False, True], ids=["full", "base"])
+def test_scale_parameters_scales_theta_with_drives(base):
+    """θ → s θ with reflected inertias: the rotor inertias × s, gears kept."""
+    plant = driven_arm()
+    regressor = JointTorqueRegressor(plant, base=base)
+    nominal = plant.CreateDefaultContext()
+    scaled = plant.CreateDefaultContext()
+    scale_parameters(plant, scaled, 1.7)
+    np.testing.assert_allclose(
+        regressor.parameters(scaled), 1.7 * regressor.parameters(nominal), rtol=1e-13
+    )
+    before, after = drive_values(plant, nominal), drive_values(plant, scaled)
+    np.testing.assert_allclose(after[:, 0], 1.7 * before[:, 0], rtol=1e-15)
+    np.testing.assert_array_equal(after[:, 1], before[:, 1])
+    # Independently of θ: M(q), reflected inertia on its diagonal, × s.
+    q = np.array([0.3, -0.7, 0.1, 1.2])
+    for context in (nominal, scaled):
+        plant.SetPositions(context, q)
+    M = plant.CalcMassMatrix(nominal)
+    np.testing.assert_allclose(
+        plant.CalcMassMatrix(scaled), 1.7 * M, rtol=1e-13, atol=1e-13 * np.abs(M).max()
+    )
+
+
+DRIVEN_SCALES = [1.1, 1.2, 0.9, 0.8, 1.3, 0.7, 1.4, 0.6, 1.25, 0.75, 1.5]
+
+
+def test_per_part_scales_with_drives():
+    plant = driven_arm()
+    context = plant.CreateDefaultContext()
+    default = plant.CreateDefaultContext()
+    scale_true_parameters(plant, context, DRIVEN_SCALES)
+    for body, s in zip(moving_bodies(plant), DRIVEN_SCALES[:4], strict=True):
+        assert body.get_mass(context) == pytest.approx(s * body.get_mass(default))
+    for joint, s in zip(damped_joints(plant), DRIVEN_SCALES[4:8], strict=True):
+        np.testing.assert_allclose(
+            joint.GetDampingVector(context), s * joint.GetDampingVector(default)
+        )
+    # motor_1, motor_2, motor_4 take the last three scales; motor_3 has no rotor.
+    rotor = drive_values(plant, context)
+    np.testing.assert_allclose(
+        rotor[:, 0],
+        np.array([1.25, 0.75, 1.0, 1.5]) * drive_values(plant, default)[:, 0],
+        rtol=1e-15,
+    )
+    np.testing.assert_array_equal(rotor[:, 1], drive_values(plant, default)[:, 1])
+    theta = JointTorqueRegressor(plant).parameters(context)
+    np.testing.assert_allclose(
+        theta[-4:], np.array([1.25 * 0.6, 0.75 * 1.024, 0.0, 1.5 * 0.025]), rtol=1e-12
+    )
+    with pytest.raises(
+        ValueError,
+        match=r"true_theta_scale has 8 values: give 1, or 11 \(4 moving bodies, "
+        r"then 4 joints, then 3 actuators with a rotor inertia\)",
+    ):
+        scale_true_parameters(plant, context, DRIVEN_SCALES[:8])
+
+
+@pytest.fixture(scope="module")
+def driven_scenario(tmp_path_factory) -> str:
+    """A scenario of the driven arm (its URDF in a file), tan design only."""
+    model = tmp_path_factory.mktemp("models") / "driven_arm.urdf"
+    model.write_text(DRIVEN_ARM_URDF)
+    return f"""arm: {model}
+regressor: automatic_base
+duration: 1.0
+trajectory: {{kind: sine_ramp, amplitude: [0.5, 0.4, 0.1, 0.6], frequency: 1.0}}
+initial_state: {{q: [0.0, 0.0, 0.0, 0.0], v: [0.0, 0.0, 0.0, 0.0]}}
+theta_hat0_scale: 1.0
+controller:
+  alpha: [1.0, 1.0, 1.0, 1.0]
+  Kr: [1.0, 1.0, 1.0, 1.0]
+  Delta: [0.1, 0.1, 0.1, 0.1]
+  Gamma: [1.0]
+  kn: 0.25
+  rho1: [1.0, 0.0]
+  rho2: [1.0, 0.0]
+  designs:
+    tan: {{k: [1.0, 1.0, 1.0, 1.0]}}
+"""
+
+
+def test_driven_arm_analysis_follows_scaled_rotors(driven_scenario):
+    """Per-part scales, the rotor inertias' among them: the controller's θ is
+    the true arm's (reflected inertias scaled), and ∫ V̇ dt = V(T) − V(0)
+    holds along the run (measured to 9e-7 of the change)."""
+    scales = ", ".join(map(str, DRIVEN_SCALES))
+    prepared = prepare(
+        parse_scenario(driven_scenario + f"faults: {{true_theta_scale: [{scales}]}}\n")
+    )
+    loop, result = run(prepared)
+    assert result.status == "ok", result.message
+    plant = prepared.plant
+    true = plant.CreateDefaultContext()
+    scale_true_parameters(plant, true, DRIVEN_SCALES)
+    regressor = MakeRegressor(plant, prepared.scenario.regressor)
+    np.testing.assert_allclose(
+        loop.controller.theta, regressor.parameters(true), rtol=1e-12
+    )
+    np.testing.assert_allclose(
+        simpson(result.Vdot, result.t), result.V[-1] - result.V[0], rtol=1e-5
+    )
+
+
+def test_sweep_draws_a_scale_per_rotor(driven_scenario):
+    scenario = parse_scenario(driven_scenario + "sweep: {true_theta_spread: 0.2}\n")
+    drawn, draws = draw_run(scenario, 5, 0)
+    scales = draws["true_theta_scale"]
+    assert len(scales) == 11  # 4 bodies, 4 joints, 3 actuators with a rotor
+    assert all(0.8 <= s <= 1.2 for s in scales)
+    prepared = prepare(drawn)
+    plant = prepared.plant
+    (_, true), *_ = prepared.true_segments()
+    rotors = [0, 1, 3]  # motor_1, motor_2, motor_4
+    nominal = drive_values(plant, plant.CreateDefaultContext())[rotors, 0]
+    np.testing.assert_allclose(
+        drive_values(plant, true)[rotors, 0], np.array(scales[8:]) * nominal, rtol=1e-15
+    )
+
+
+def test_wrong_count_for_a_driven_arm_is_refused(driven_scenario):
+    with pytest.raises(
+        ScenarioError,
+        match=r"faults.true_theta_scale = \[1.0, 2.0\]: give 1 value or 11 "
+        r"\(4 moving bodies, then 4 joints, then 3 actuators with a rotor inertia\)",
+    ):
+        prepare(
+            parse_scenario(driven_scenario + "faults: {true_theta_scale: [1.0, 2.0]}\n")
+        )
 
 
 PAYLOAD = "faults: {payload: {mass: 0.5, time: 1.0, position: [0.5, 0.02, 0.0]}}\n"

@@ -7,11 +7,12 @@ from importlib.resources import files
 
 import numpy as np
 import pytest
-from arms import random_serial_arm
+from arms import DRIVEN_ARM_REFLECTED_INERTIA, driven_arm, random_serial_arm
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import (
     BallRpyJoint,
+    MultibodyForces,
     PlanarJoint,
     RevoluteSpring,
     SpatialInertia,
@@ -37,6 +38,8 @@ ARMS: dict[str, Callable[[], MultibodyPlant]] = {
     "random_RP": lambda: random_serial_arm("RP", seed=1),
     "random_PRRP": lambda: random_serial_arm("PRRP", seed=2),
     "random_RRPRRR": lambda: random_serial_arm("RRPRRR", seed=3),
+    "driven_arm": driven_arm,
+    "random_RPRR_drives": lambda: random_serial_arm("RPRR", seed=7, drives=True),
 }
 
 
@@ -85,13 +88,25 @@ def test_shapes_and_names(base):
     assert len(regressor.parameter_names) == len(set(regressor.parameter_names)) == p
     if not base:
         # Three links and the tool welded to the last one move; the base
-        # welded to the world does not enter.
-        assert p == 4 * 10 + 3
-        assert regressor.parameter_names[:3] == ["link_1.m", "link_1.mcx", "link_1.mcy"]
-        assert "tool.Iyz" in regressor.parameter_names
-        assert not any(name.startswith("base.") for name in regressor.parameter_names)
-        assert regressor.parameter_names[-1] == "joint_3.damping"
+        # welded to the world does not enter. Then per joint its damping, then
+        # per joint its reflected inertia (the arm has none: the columns stay).
+        assert p == 4 * 10 + 3 + 3
+        names = regressor.parameter_names
+        assert names[:3] == ["link_1.m", "link_1.mcx", "link_1.mcy"]
+        assert names[39] == "tool.Iyz"
+        assert not any(name.startswith("base.") for name in names)
+        assert names[40:] == [
+            "joint_1.damping",
+            "joint_2.damping",
+            "joint_3.damping",
+            "joint_1.reflected_inertia",
+            "joint_2.reflected_inertia",
+            "joint_3.reflected_inertia",
+        ]
         assert regressor.rank_tolerance is None
+        np.testing.assert_array_equal(
+            regressor.parameters(plant.CreateDefaultContext())[43:], 0.0
+        )
 
 
 def test_two_link_matches_paper_regressor_at_random_states():
@@ -133,22 +148,36 @@ def test_two_link_matches_paper_regressor_along_sine_trajectory():
         )
 
 
+BASE_ARMS = ARMS | {
+    "random_RRRRRRR": lambda: random_serial_arm("RRRRRRR", seed=5),
+    "random_RRRRRRR_drives": lambda: random_serial_arm("RRRRRRR", seed=5, drives=True),
+}
+
+
 @pytest.mark.parametrize(
     ("arm", "rank"),
     [
-        # ZZR1 = link_1.Izz + l1² m2, link_2.mcx, link_2.mcy, link_2.Izz, 2 damping.
-        ("two_link", 6),
-        # What the project finds for its iiwa14 model: 43 inertial + 7 damping.
-        ("iiwa14", 50),
+        # ZZR1 = link_1.Izz + l1² m2 + I_r1, link_2.mcx, link_2.mcy, link_2.Izz,
+        # 2 damping, I_r2 (joint 1's reflected inertia, about a fixed axis like
+        # link_1's, merges with it; joint 2's does not).
+        ("two_link", 7),
+        # The iiwa14 model: 43 inertial + 7 damping + 5 reflected inertias (those
+        # of joints 1 and 2 merge with link 1's and 2's inertia about the axis:
+        # axis 2 is perpendicular to the fixed axis 1).
+        ("iiwa14", 55),
         # A generic 7R arm whose first axis is not vertical: 3 parameters for
-        # link 1, 7 for each further link, 7 damping: 3 + 6·7 + 7.
-        ("random_RRRRRRR", 52),
+        # link 1, 7 for each further link, 7 damping, 6 reflected inertias
+        # (joint 1's merges with link 1's): 3 + 6·7 + 7 + 6, with or without
+        # drives in the model (the columns are there either way).
+        ("random_RRRRRRR", 58),
+        ("random_RRRRRRR_drives", 58),
+        # 18 inertial, 4 damping; joint 1's and joint 2's reflected inertias
+        # merge with link_1.Izz and link_2.Iyy (axis y ⊥ the fixed axis z).
+        ("driven_arm", 25),
     ],
 )
 def test_base_parameters(arm, rank):
-    plant = (
-        random_serial_arm("RRRRRRR", seed=5) if arm == "random_RRRRRRR" else ARMS[arm]()
-    )
+    plant = BASE_ARMS[arm]()
     context = plant.CreateDefaultContext()
     full = JointTorqueRegressor(plant)
     base = JointTorqueRegressor(plant, base=True)
@@ -166,17 +195,51 @@ def test_base_parameters(arm, rank):
         )
 
 
+@pytest.mark.parametrize("arm", BASE_ARMS)
+def test_base_count_is_the_rank_of_the_stacked_regressor(arm):
+    """Independently of the pivoted QR: numpy's SVD rank of W = [Y(x_k)]_k.
+
+    Other states than the base set's, columns scaled to unit norm, and
+    numpy's default tolerance σ_max · max(W.shape) · ε, not √ε · σ_max.
+    """
+    plant = BASE_ARMS[arm]()
+    full = JointTorqueRegressor(plant)
+    base = JointTorqueRegressor(plant, base=True)
+    W = np.vstack([full.calc(*state) for state in random_states(plant, 400, seed=15)])
+    norms = np.linalg.norm(W, axis=0)
+    nonzero = norms > 1e-9 * norms.max()  # e.g. the iiwa's link_2.mcz
+    assert np.linalg.matrix_rank(W[:, nonzero] / norms[nonzero]) == base.num_parameters
+    # Every column of the full regressor is a combination of the base ones.
+    W_base = np.vstack([base.calc(*state) for state in random_states(plant, 400, 15)])
+    coefficients = np.linalg.lstsq(W_base, W, rcond=None)[0]
+    np.testing.assert_allclose(
+        W_base @ coefficients, W, rtol=0, atol=1e-9 * np.abs(W).max()
+    )
+
+
 def test_two_link_base_parameters_are_the_textbook_ones():
     plant = ARMS["two_link"]()
     base = JointTorqueRegressor(plant, base=True)
     assert base.parameter_names == [
-        "link_1.Izz + 0.234256*link_2.m",  # l1² = 0.484²
+        # l1² = 0.484²; a rotor on joint 1 would add to p1 alike.
+        "link_1.Izz + 0.234256*link_2.m + joint_1.reflected_inertia",
         "link_2.mcx",
         "link_2.mcy",
         "link_2.Izz",
         "joint_1.damping",
         "joint_2.damping",
+        "joint_2.reflected_inertia",
     ]
+
+
+def test_driven_arm_base_set_merges_reflected_inertias():
+    base = JointTorqueRegressor(driven_arm(), base=True)
+    names = base.parameter_names
+    assert names[0] == (
+        "link_1.Izz + link_2.Ixx + link_3.Ixx + joint_1.reflected_inertia"
+    )
+    assert names[-3].startswith("joint_2.reflected_inertia + link_2.Iyy")
+    assert names[-2:] == ["joint_3.reflected_inertia", "joint_4.reflected_inertia"]
 
 
 def test_two_arms_in_a_diagram_get_scoped_names():
@@ -191,7 +254,14 @@ def test_two_arms_in_a_diagram_get_scoped_names():
     context = plant.GetMyContextFromRoot(diagram.CreateDefaultContext())
     regressor = JointTorqueRegressor(plant)
     assert regressor.parameter_names[0] == "two_link_direct_drive::link_1.m"
-    assert regressor.parameter_names[-1] == "two_link_direct_drive_1::joint_2.damping"
+    # Four joints: their damping, then their reflected inertia.
+    assert regressor.parameter_names[-5:] == [
+        "two_link_direct_drive_1::joint_2.damping",
+        "two_link_direct_drive::joint_1.reflected_inertia",
+        "two_link_direct_drive::joint_2.reflected_inertia",
+        "two_link_direct_drive_1::joint_1.reflected_inertia",
+        "two_link_direct_drive_1::joint_2.reflected_inertia",
+    ]
     theta = regressor.parameters(context)
     for q, v, vd in random_states(plant, 5, seed=14):
         tau = inverse_dynamics(plant, context, q, v, vd)
@@ -237,12 +307,6 @@ def spring_plant() -> MultibodyPlant:
     return plant
 
 
-def rotor_plant() -> MultibodyPlant:
-    plant = load_model("two_link_direct_drive.urdf")
-    plant.GetJointActuatorByName("motor_2").set_default_rotor_inertia(0.01)
-    return plant
-
-
 @pytest.mark.parametrize(
     ("make_plant", "match"),
     [
@@ -256,7 +320,6 @@ def rotor_plant() -> MultibodyPlant:
             "'joint_2' has no actuator",
         ),
         (spring_plant, "RevoluteSpring"),
-        (rotor_plant, "'motor_2' of joint 'joint_2' has reflected inertia"),
     ],
     ids=[
         "not_finalized",
@@ -266,7 +329,6 @@ def rotor_plant() -> MultibodyPlant:
         "planar",
         "unactuated",
         "spring",
-        "rotor_inertia",
     ],
 )
 def test_unsupported_plant_raises(make_plant, match):
@@ -275,10 +337,115 @@ def test_unsupported_plant_raises(make_plant, match):
         JointTorqueRegressor(plant)
 
 
-def test_reflected_inertia_set_in_context_raises():
+def drake_inverse_dynamics(plant, context, q, v, vd) -> np.ndarray:
+    """Drake's M vd + C v + G + Fd v, reflected inertia included (written out
+    here, independent of blf_drake.dynamics)."""
+    plant.SetPositions(context, q)
+    plant.SetVelocities(context, v)
+    forces = MultibodyForces(plant)
+    plant.CalcForceElementsContribution(context, forces)
+    return plant.CalcInverseDynamics(context, vd, forces)
+
+
+def context_with_other_drives(plant: MultibodyPlant):
+    """A context whose rotor inertias and gear ratios all differ from the
+    defaults (motor_3 of the driven arm, a direct drive by default, gets one)."""
+    context = plant.CreateDefaultContext()
+    for k, index in enumerate(plant.GetJointActuatorIndices()):
+        actuator = plant.get_joint_actuator(index)
+        actuator.SetRotorInertia(context, 2.0e-5 * (k + 1))
+        actuator.SetGearRatio(context, 120.0 - 15.0 * k)
+    return context
+
+
+@pytest.mark.parametrize("base", [False, True], ids=["full", "base"])
+@pytest.mark.parametrize("arm", ["driven_arm", "random_RPRR_drives", "iiwa14"])
+def test_reflected_inertia_is_read_from_the_context(arm, base):
+    plant = ARMS[arm]()
+    context = context_with_other_drives(plant)
+    regressor = JointTorqueRegressor(plant, base=base)
+    theta = regressor.parameters(context)
+    default = regressor.parameters(plant.CreateDefaultContext())
+    assert np.linalg.norm(theta - default) > 0.5  # the context's drives are read
+    if not base:
+        reflected = theta[-plant.num_velocities() :]
+        expected = [
+            2.0e-5 * (k + 1) * (120.0 - 15.0 * k) ** 2
+            for k in range(plant.num_actuators())
+        ]
+        np.testing.assert_allclose(reflected, expected, rtol=1e-15)
+    errors = []
+    for q, v, vd in random_states(plant, 20, seed=16):
+        tau = drake_inverse_dynamics(plant, context, q, v, vd)
+        Y_theta = regressor.calc(q, v, vd) @ theta
+        errors.append(np.linalg.norm(Y_theta - tau) / np.linalg.norm(tau))
+        assert_torques_close(Y_theta, tau, rtol=1e-9)
+    # Measured over 200 states: at most 5.3e-15 (full and base, all three arms).
+    assert max(errors) < 1e-12
+
+
+def test_reflected_inertia_columns_are_vd():
+    plant = driven_arm()
+    regressor = JointTorqueRegressor(plant)
+    q, v, vd = next(random_states(plant, 1, seed=17))
+    Y = regressor.calc(q, v, vd)
+    np.testing.assert_array_equal(Y[:, -4:], np.diag(vd))
+    np.testing.assert_array_equal(Y[:, -8:-4], np.diag(v))
+    # The default θ holds the transmissions' rotor_inertia · gear_ratio².
+    theta = regressor.parameters(plant.CreateDefaultContext())
+    np.testing.assert_allclose(theta[-4:], DRIVEN_ARM_REFLECTED_INERTIA, rtol=1e-14)
+
+
+def test_rotor_inertia_set_in_a_context_of_a_direct_drive_arm():
+    """The columns exist whether or not the model has drives: a context that
+    gives the two-link arm rotors is read like any other."""
     plant = ARMS["two_link"]()
     context = plant.CreateDefaultContext()
-    regressor = JointTorqueRegressor(plant)
+    regressor = JointTorqueRegressor(plant, base=True)
     plant.GetJointActuatorByName("motor_1").SetRotorInertia(context, 0.01)
-    with pytest.raises(ValueError, match="'motor_1' of joint 'joint_1'"):
-        regressor.parameters(context)
+    plant.GetJointActuatorByName("motor_2").SetRotorInertia(context, 1e-4)
+    plant.GetJointActuatorByName("motor_2").SetGearRatio(context, 30.0)
+    for q, v, vd in random_states(plant, 10, seed=18):
+        tau = drake_inverse_dynamics(plant, context, q, v, vd)
+        assert_torques_close(
+            regressor.calc(q, v, vd) @ regressor.parameters(context), tau, 1e-9
+        )
+
+
+def two_link_with_rotor(motor: str) -> MultibodyPlant:
+    plant = load_model("two_link_direct_drive.urdf")
+    plant.GetJointActuatorByName(motor).set_default_rotor_inertia(0.01)
+    return plant
+
+
+def test_paper_regressor_absorbs_a_rotor_on_joint_1():
+    """I_r1 adds to M11 only: p1 (read off M) holds it exactly."""
+    plant = two_link_with_rotor("motor_1")
+    context = plant.CreateDefaultContext()
+    paper = TwoLinkPaperRegressor(plant)
+    theta = paper.parameters(context)
+    nominal = ARMS["two_link"]()
+    theta_nominal = TwoLinkPaperRegressor(nominal).parameters(
+        nominal.CreateDefaultContext()
+    )
+    np.testing.assert_allclose(theta - theta_nominal, [0.01, 0, 0, 0, 0], atol=1e-12)
+    for q, v, vd in random_states(plant, 20, seed=19):
+        tau = drake_inverse_dynamics(plant, context, q, v, vd)
+        assert_torques_close(paper.calc(q, v, vd) @ theta, tau, rtol=1e-10)
+
+
+def test_paper_regressor_refuses_a_rotor_on_joint_2():
+    match = (
+        r"regressor 'paper': actuator 'motor_2' of joint 'joint_2' has reflected "
+        r"inertia 0.01, which adds to M22 alone.*use regressor 'automatic'"
+    )
+    with pytest.raises(ValueError, match=match):
+        TwoLinkPaperRegressor(two_link_with_rotor("motor_2"))
+    # Set in the context that parameters reads (gear ratio 10: 1e-4 · 10²).
+    plant = ARMS["two_link"]()
+    paper = TwoLinkPaperRegressor(plant)
+    context = plant.CreateDefaultContext()
+    plant.GetJointActuatorByName("motor_2").SetRotorInertia(context, 1e-4)
+    plant.GetJointActuatorByName("motor_2").SetGearRatio(context, 10.0)
+    with pytest.raises(ValueError, match=match):
+        paper.parameters(context)

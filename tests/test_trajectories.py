@@ -9,15 +9,16 @@ from blf_drake.trajectories import DesiredTrajectorySource, SineRamp
 AMPLITUDE = np.array([0.7, 1.2, -0.4])
 FREQUENCY = np.array([1.0, 2.5, 0.3])
 RAMP = 0.3
+OFFSET = np.array([0.2, -1.5, 0.0])
 
 
-def symbolic_sine_ramp(t_value: float):
+def symbolic_sine_ramp(t_value: float, offset=(0.0, 0.0, 0.0)):
     """qd, qd', qd'' by Drake's symbolic differentiation of the formula."""
     t = Variable("t")
     env = {t: t_value}
     rows = []
-    for a, w in zip(AMPLITUDE, FREQUENCY, strict=True):
-        q = Expression(a) * sin(w * t) * (1 - exp(-RAMP * t**3))
+    for a, w, o in zip(AMPLITUDE, FREQUENCY, offset, strict=True):
+        q = o + Expression(a) * sin(w * t) * (1 - exp(-RAMP * t**3))
         qd = q.Differentiate(t)
         qdd = qd.Differentiate(t)
         rows.append([q.Evaluate(env), qd.Evaluate(env), qdd.Evaluate(env)])
@@ -30,6 +31,22 @@ def test_sine_ramp_and_its_derivatives_are_exact(t):
     expected = symbolic_sine_ramp(t)
     for got, want in zip(trajectory.Eval(t), expected, strict=True):
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("t", [0.0, 0.37, 2.9])
+def test_sine_ramp_about_an_offset_is_exact(t):
+    trajectory = SineRamp(AMPLITUDE, FREQUENCY, RAMP, OFFSET)
+    expected = symbolic_sine_ramp(t, OFFSET)
+    for got, want in zip(trajectory.Eval(t), expected, strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(trajectory.Eval(0.0)[0], OFFSET)
+
+
+def test_one_offset_for_all_joints():
+    one = SineRamp(AMPLITUDE, FREQUENCY, RAMP, -0.5)
+    each = SineRamp(AMPLITUDE, FREQUENCY, RAMP, [-0.5, -0.5, -0.5])
+    for got, want in zip(one.Eval(1.3), each.Eval(1.3), strict=True):
+        np.testing.assert_array_equal(got, want)
 
 
 def test_one_frequency_for_all_joints():
@@ -59,7 +76,7 @@ def test_source_ports_carry_the_trajectory():
 
 
 def test_a_column_of_times_broadcasts():
-    trajectory = SineRamp(AMPLITUDE, FREQUENCY, RAMP)
+    trajectory = SineRamp(AMPLITUDE, FREQUENCY, RAMP, OFFSET)
     times = np.array([0.0, 0.5, 3.0])
     batch = trajectory.Eval(times[:, None])
     for k, t in enumerate(times):
