@@ -6,7 +6,8 @@
   parsed alone it is a free body; weld it onto another model's flange with
   an add_weld directive (parent: e.g. iiwa::iiwa_link_ee, child:
   gripper::gripper) or plant.WeldFrames.
-  Inertia about the centre of mass: m/12 (b^2 + c^2), ... for the box.
+  Inertia about the centre of mass: m/12 (b^2 + c^2), ... for the box; a
+  massless finger plate drawn from the glTF mesh meshes/finger.gltf.
 -->
 <robot name="gripper">
   <link name="gripper">
@@ -20,6 +21,10 @@
       <origin xyz="0 0 0.05"/>
       <geometry><box size="0.08 0.04 0.1"/></geometry>
       <material name="dark"><color rgba="0.2 0.2 0.2 1"/></material>
+    </visual>
+    <visual name="finger">
+      <origin xyz="0 0.02 0.1"/>
+      <geometry><mesh filename="package://my_arm/meshes/finger.gltf"/></geometry>
     </visual>
   </link>
 </robot>
