@@ -1,0 +1,410 @@
+"""Checking a loaded scenario against its arm, before anything runs.
+
+:func:`prepare` checks every value of a scenario (loaded by
+:mod:`blf_drake.config`) and builds its objects: the arm's plant, the
+trajectory, the gains of every design, the faults and the true arm. Errors
+are :class:`~blf_drake.config.ScenarioError`, naming the field and value.
+"""
+
+import dataclasses
+import math
+import typing
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
+
+from blf_drake import limits
+from blf_drake.barrier_filter import BarrierFilterGains
+from blf_drake.barriers import GAIN_DESIGNS, make_gain_design
+from blf_drake.baselines import BASELINES, ComputedTorqueGains
+from blf_drake.bounds import estimate_rho
+from blf_drake.config import (
+    DESIGN_KEYS,
+    DESIRED_REGRESSORS,
+    NOMINAL_FALLBACK_SCALE,
+    REGRESSORS,
+    TRAJECTORY_KINDS,
+    ControllerConfig,
+    DesignConfig,
+    FaultsConfig,
+    Scenario,
+    ScenarioError,
+    TrajectoryConfig,
+    yaml_fields,
+)
+from blf_drake.control_law import ControlGains, check_vector
+from blf_drake.diagram import (
+    MakeArmPlant,
+    MakeRegressor,
+)
+from blf_drake.faults import (
+    Faults,
+    TrueArm,
+    true_theta_parts,
+)
+from blf_drake.scenario.prepared import PreparedScenario
+from blf_drake.simulation import IntegratorSettings
+from blf_drake.slotine_li import SlotineLiGains
+from blf_drake.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
+
+
+def _checked(check, *args, **kwargs):
+    try:
+        return check(*args, **kwargs)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
+
+
+def _number(name: str, value: float, *, positive: bool = False) -> float:
+    if not math.isfinite(value):
+        raise ScenarioError(f"{name} = {value}: must be finite (no NaN or infinity)")
+    if positive and value <= 0:
+        raise ScenarioError(f"{name} = {value}: must be > 0")
+    return float(value)
+
+
+def prepare(scenario: Scenario) -> PreparedScenario:
+    """Checks every value of ``scenario`` against its arm; builds its objects.
+
+    Loads the arm model (to learn n and p) but simulates nothing.
+    """
+    s = scenario
+    _number("duration", s.duration, positive=True)
+    _number("theta_hat0_scale", s.theta_hat0_scale)
+    if s.regressor not in REGRESSORS:
+        raise ScenarioError(
+            f"regressor = '{s.regressor}': choose one of {', '.join(REGRESSORS)}"
+        )
+    c = s.controller
+    _check_design_names(c)
+    sim = s.simulator
+    _number("simulator.accuracy", sim.accuracy, positive=True)
+    _number("simulator.max_step_size", sim.max_step_size, positive=True)
+    if sim.desired_regressor not in DESIRED_REGRESSORS:
+        raise ScenarioError(
+            f"simulator.desired_regressor = '{sim.desired_regressor}': choose one "
+            f"of {', '.join(DESIRED_REGRESSORS)}"
+        )
+
+    plant = _checked(MakeArmPlant, DiagramBuilder(), s.arm_source())
+    n = plant.num_velocities()
+    regressor = _checked(MakeRegressor, plant, s.regressor)
+    p = regressor.num_parameters
+
+    def vector(name, value, size, **kw):
+        return _checked(check_vector, name, value, size, **kw)
+
+    trajectory = _make_trajectory(s.trajectory, n, vector, s.duration, s.folder)
+    q0 = vector("initial_state.q", s.initial_state.q, n, positive=False)
+    v0 = vector("initial_state.v", s.initial_state.v, n, positive=False)
+    _checked(limits.check_initial_position, plant, q0)
+    _checked(limits.check_trajectory_limits, plant, trajectory, s.duration)
+    Delta = vector("controller.Delta", c.Delta, n)
+    Gamma = vector("controller.Gamma", c.Gamma, p if len(c.Gamma) != 1 else 1)
+    alpha = vector("controller.alpha", c.alpha, n)
+    kn = vector("controller.kn", [c.kn], 1)[0]
+    rho_estimate = None
+    if c.rho == "auto":
+        r_max = _number("controller.rho_r_max", c.rho_r_max, positive=True)
+        margin = _number("controller.rho_margin", c.rho_margin, positive=True)
+        if margin < 1.0:
+            raise ScenarioError(f"controller.rho_margin = {margin}: must be >= 1")
+        rho_estimate = estimate_rho(
+            plant,
+            trajectory,
+            Delta,
+            alpha,
+            kn,
+            s.duration,
+            r_max=r_max,
+            margin=margin,
+        )
+        rho1 = [rho_estimate.rho1, 0.0]
+        rho2 = [rho_estimate.rho2, 0.0]
+    elif c.rho == "":
+        rho1 = vector("controller.rho1", c.rho1, 2, positive=False, nonnegative=True)
+        rho2 = vector("controller.rho2", c.rho2, 2, positive=False, nonnegative=True)
+    else:
+        raise ScenarioError(
+            f"controller.rho = '{c.rho}': use 'auto', or leave it out and give "
+            "rho1 and rho2"
+        )
+    gains = ControlGains(
+        alpha,
+        vector("controller.Kr", c.Kr, n),
+        np.broadcast_to(Gamma, (p,)).copy(),
+        kn,
+        rho1,
+        rho2,
+    )
+    designs = {
+        name: make_gain_design(
+            name, vector(f"controller.designs.{name}.k", d.k, n), Delta
+        )
+        for name, d in c.designs.items()
+        if name in GAIN_DESIGNS
+    }
+    baseline_gains, notes = _prepare_baselines(c, n, gains, s.theta_hat0_scale, vector)
+    e0 = trajectory.Eval(0.0)[0] - q0
+    for i in range(n):
+        if abs(e0[i]) >= Delta[i]:
+            raise ScenarioError(
+                f"initial_state.q[{i}] = {q0[i]}: the initial error |e_{i + 1}(0)| = "
+                f"{abs(e0[i]):.6g} must be < controller.Delta[{i}] = {Delta[i]}"
+            )
+    integrator = IntegratorSettings(
+        scheme=sim.integrator,
+        accuracy=sim.accuracy,
+        max_step_size=sim.max_step_size,
+        error_control=sim.error_control,
+    )
+    return PreparedScenario(
+        s,
+        trajectory,
+        gains,
+        designs,
+        integrator,
+        q0,
+        v0,
+        plant,
+        rho_estimate,
+        baselines=baseline_gains,
+        Delta=Delta,
+        sample_period=_sample_period(c),
+        notes=notes,
+        faults=_prepare_faults(s.faults, plant, vector),
+        true_arm=_prepare_true_arm(s.faults, plant, s.duration, vector),
+    )
+
+
+def _prepare_faults(f: FaultsConfig, plant: MultibodyPlant, vector) -> Faults:
+    for key in ("noise_q", "noise_v"):
+        if _number(f"faults.{key}", getattr(f, key)) < 0:
+            raise ScenarioError(f"faults.{key} = {getattr(f, key)}: must be >= 0")
+    period = _number("faults.noise_period", f.noise_period, positive=True)
+    if isinstance(f.torque_limit, str):
+        limit = _model_torque_limit(f.torque_limit, plant)
+    elif f.torque_limit:
+        limit = vector("faults.torque_limit", f.torque_limit, plant.num_velocities())
+    else:
+        limit = ()
+    return Faults(
+        noise_q=float(f.noise_q),
+        noise_v=float(f.noise_v),
+        noise_period=period,
+        noise_seed=int(f.noise_seed),
+        torque_limit=tuple(float(x) for x in limit),
+    )
+
+
+def _model_torque_limit(value: str, plant: MultibodyPlant) -> np.ndarray:
+    """``faults.torque_limit: model``: the model's effort limits, all given."""
+    if value != "model":
+        raise ScenarioError(
+            f"faults.torque_limit = '{value}': give one limit per joint, or "
+            "'model' for the model's effort limits"
+        )
+    effort = limits.effort_limits(plant)
+    names = limits.velocity_joint_names(plant)
+    missing = [names[i] for i in np.flatnonzero(~np.isfinite(effort))]
+    if missing:
+        raise ScenarioError(
+            "faults.torque_limit = 'model': the model gives no effort limit for "
+            f"joint {', '.join(repr(m) for m in missing)}; give the limits as a list"
+        )
+    return effort
+
+
+def _prepare_true_arm(
+    f: FaultsConfig, plant: MultibodyPlant, duration: float, vector
+) -> TrueArm:
+    """faults.true_theta_scale and faults.payload, checked against the arm."""
+    scale = f.true_theta_scale
+    if scale:
+        parts = true_theta_parts(plant)
+        if len(scale) not in (1, parts.total):
+            raise ScenarioError(
+                f"faults.true_theta_scale = {scale}: give 1 value or {parts.total} "
+                f"({parts.describe()})"
+            )
+        for i, value in enumerate(scale):
+            _number(f"faults.true_theta_scale[{i}]", value, positive=True)
+    payload = f.payload
+    mass = _number("faults.payload.mass", payload.mass)
+    if mass < 0:
+        raise ScenarioError(f"faults.payload.mass = {payload.mass}: must be >= 0")
+    time = _number("faults.payload.time", payload.time)
+    if not 0.0 <= time <= duration:
+        raise ScenarioError(
+            f"faults.payload.time = {payload.time}: must be in [0, duration = "
+            f"{duration:g}]"
+        )
+    position = vector("faults.payload.position", payload.position, 3, positive=False)
+    return TrueArm(
+        theta_scale=tuple(float(x) for x in scale),
+        payload_mass=mass,
+        payload_time=time,
+        payload_position=tuple(float(x) for x in position),
+    )
+
+
+def _check_design_names(c: ControllerConfig) -> None:
+    if not c.designs:
+        raise ScenarioError("controller.designs is empty: list at least one design")
+    known = (*GAIN_DESIGNS, *BASELINES)
+    for name, d in c.designs.items():
+        if name not in known:
+            raise ScenarioError(
+                f"controller.designs.{name}: unknown design '{name}' (choose from "
+                f"{', '.join(known)})"
+            )
+        default = DesignConfig()
+        for key in yaml_fields(DesignConfig):
+            value = getattr(d, key)
+            if key not in DESIGN_KEYS[name] and value != getattr(default, key):
+                raise ScenarioError(
+                    f"controller.designs.{name}.{key} = {value}: not a key of design "
+                    f"'{name}' (its keys: {', '.join(DESIGN_KEYS[name])})"
+                )
+
+
+def _sample_period(c: ControllerConfig) -> float:
+    period = _number("controller.sample_period", c.sample_period)
+    if period < 0:
+        raise ScenarioError(
+            f"controller.sample_period = {period}: must be >= 0 (0: continuous time)"
+        )
+    return period
+
+
+def nominal_model_scale(theta_hat0_scale: float) -> tuple[float, str]:
+    """The scale of the wrong model of ``idc_nominal`` and ``cbf_qp``, and a note.
+
+    The model is the arm with inertial parameters and damping × theta_hat0_scale
+    (θ̂(0) of the adaptive designs); at scale 0 that model has no mass, so
+    :data:`NOMINAL_FALLBACK_SCALE` is used instead and the note says so.
+    """
+    if theta_hat0_scale > 0:
+        return theta_hat0_scale, ""
+    if theta_hat0_scale == 0:
+        return NOMINAL_FALLBACK_SCALE, (
+            f"theta_hat0_scale = 0 would make a massless model: this design's "
+            f"model has {NOMINAL_FALLBACK_SCALE:g} x the true inertial parameters "
+            "and damping instead"
+        )
+    raise ScenarioError(
+        f"theta_hat0_scale = {theta_hat0_scale}: idc_nominal and cbf_qp need a "
+        "model scale > 0"
+    )
+
+
+def _prepare_baselines(
+    c: ControllerConfig, n: int, gains: ControlGains, theta_hat0_scale: float, vector
+) -> tuple[dict[str, typing.Any], dict[str, str]]:
+    """The gains of every baseline design listed, checked; notes per design."""
+    result: dict[str, typing.Any] = {}
+    notes: dict[str, str] = {}
+    for name, d in c.designs.items():
+        if name not in BASELINES:
+            continue
+        where = f"controller.designs.{name}"
+
+        def gain(key, value, size=n, where=where, **kw):
+            return vector(f"{where}.{key}", value, size, **kw)
+
+        if name == "slotine_li":
+            result[name] = SlotineLiGains(
+                gain("Lambda", d.Lambda), gain("K", d.K), gains.Gamma
+            )
+            continue
+        scale = 1.0
+        if name in ("idc_nominal", "cbf_qp"):
+            scale, notes[name] = nominal_model_scale(theta_hat0_scale)
+        kp, kd = gain("kp", d.kp), gain("kd", d.kd)
+        if name == "cbf_qp":
+            margin = _number(f"{where}.cbf_margin", d.cbf_margin, positive=True)
+            if margin > 1.0:
+                raise ScenarioError(f"{where}.cbf_margin = {margin}: must be <= 1")
+            poles = gain("cbf_poles", d.cbf_poles, 2)
+            result[name] = BarrierFilterGains(
+                kp, kd, (float(poles[0]), float(poles[1])), margin, scale
+            )
+            continue
+        ki = (
+            np.zeros(n)
+            if not d.ki
+            else gain("ki", d.ki, positive=False, nonnegative=True)
+        )
+        result[name] = ComputedTorqueGains(kp, kd, ki, scale)
+    return result, notes
+
+
+def _read_knots_file(t: TrajectoryConfig, folder: str) -> TrajectoryConfig:
+    """``t`` with its times and knots read from ``t.knots_file``."""
+    path = Path(folder) / Path(t.knots_file).expanduser()
+    if t.times or t.knots:
+        raise ScenarioError(
+            f"trajectory.knots_file = '{t.knots_file}': give either a knots file "
+            "or times and knots, not both"
+        )
+    try:
+        rows = np.loadtxt(path, delimiter=",", comments="#", ndmin=2)
+    except (OSError, ValueError) as error:
+        reason = str(error).strip().splitlines()[0]
+        raise ScenarioError(
+            f"trajectory.knots_file = '{t.knots_file}': cannot read {path} ({reason})"
+        ) from None
+    return dataclasses.replace(
+        t, knots_file="", times=rows[:, 0].tolist(), knots=rows[:, 1:].tolist()
+    )
+
+
+def _make_trajectory(
+    t: TrajectoryConfig, n: int, vector, duration: float, folder: str = "."
+):
+    if t.kind == "sine_ramp":
+        amplitude = vector("trajectory.amplitude", t.amplitude, n, positive=False)
+        frequency = vector(
+            "trajectory.frequency",
+            t.frequency,
+            1 if len(t.frequency) == 1 else n,
+            positive=False,
+        )
+        _number("trajectory.ramp", t.ramp, positive=True)
+        offset = vector(
+            "trajectory.offset",
+            t.offset,
+            1 if len(t.offset) == 1 else n,
+            positive=False,
+        )
+        return SineRamp(amplitude, frequency, t.ramp, offset)
+    if t.kind == "piecewise_polynomial":
+        if t.knots_file:
+            t = _read_knots_file(t, folder)
+        times = vector("trajectory.times", t.times, None, positive=False)
+        if times.size < 2 or np.any(np.diff(times) <= 0):
+            raise ScenarioError(
+                f"trajectory.times = {t.times}: needs two or more increasing times"
+            )
+        knots = np.array(
+            [
+                vector(f"trajectory.knots[{i}]", row, n, positive=False)
+                for i, row in enumerate(t.knots)
+            ]
+        )
+        if len(knots) != times.size:
+            raise ScenarioError(
+                f"trajectory.knots has {len(knots)} rows; trajectory.times has "
+                f"{times.size}"
+            )
+        if duration > times[-1]:
+            raise ScenarioError(
+                f"duration = {duration}: the trajectory's last knot is at "
+                f"{times[-1]:g} s; the run must end by then"
+            )
+        return DrakeTrajectory(cubic_through_knots(times, knots))
+    raise ScenarioError(
+        f"trajectory.kind = '{t.kind}': choose one of {', '.join(TRAJECTORY_KINDS)}"
+    )

@@ -1,0 +1,83 @@
+"""A scenario checked against its arm, with its objects built: what
+:func:`blf_drake.scenario.check.prepare` returns and everything else takes."""
+
+import dataclasses
+import math
+import typing
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+
+from blf_drake.barriers import GainDesign
+from blf_drake.bounds import RhoEstimate
+from blf_drake.config import (
+    Scenario,
+)
+from blf_drake.control_law import ControlGains
+from blf_drake.desired_regressor import DesiredRegressorTable
+from blf_drake.diagram import (
+    MakeRegressor,
+)
+from blf_drake.faults import (
+    Faults,
+    TrueArm,
+)
+from blf_drake.simulation import IntegratorSettings
+from blf_drake.trajectories import DrakeTrajectory, SineRamp
+
+
+@dataclasses.dataclass
+class PreparedScenario:
+    """A checked scenario with its objects built, ready to simulate."""
+
+    scenario: Scenario
+    trajectory: SineRamp | DrakeTrajectory
+    gains: ControlGains
+    designs: dict[str, GainDesign]
+    integrator: IntegratorSettings
+    q0: np.ndarray
+    v0: np.ndarray
+    #: The arm, for analysis: its default parameters are the nominal ones;
+    #: those of the arm simulated are ``true_arm`` (see true_segments).
+    plant: MultibodyPlant | None = None
+    #: How ρ1, ρ2 were estimated, for ``rho: auto``.
+    rho_estimate: RhoEstimate | None = None
+    #: The gains of the baseline designs (those not in ``designs``).
+    baselines: dict[str, typing.Any] = dataclasses.field(default_factory=dict)
+    #: controller.Delta.
+    Delta: np.ndarray | None = None
+    #: controller.sample_period (0: continuous time).
+    sample_period: float = 0.0
+    #: Per design, a note for its report (e.g. the nominal model's fallback).
+    notes: dict[str, str] = dataclasses.field(default_factory=dict)
+    #: Measurement noise and torque limits (none by default).
+    faults: Faults = dataclasses.field(default_factory=Faults)
+    #: How the simulated arm differs from the nominal one (not by default).
+    true_arm: TrueArm = dataclasses.field(default_factory=TrueArm)
+
+    #: Yd tables already built, by the duration they cover.
+    _tables: dict = dataclasses.field(default_factory=dict, repr=False)
+
+    def true_segments(self, duration: float = math.inf) -> list:
+        """[(t_k, context of ``plant``)]: the true parameters from each t_k on
+        (:meth:`blf_drake.faults.TrueArm.segments`). Every change by default:
+        one at or after a run's end has no sample after it (the sample at
+        t_k is the one before the change), so it changes no analysis."""
+        return self.true_arm.segments(self.plant, duration)
+
+    def desired_regressor(self, duration: float) -> DesiredRegressorTable | None:
+        """The Yd table for runs up to ``duration`` (None in online mode)."""
+        if self.scenario.simulator.desired_regressor != "table":
+            return None
+        for covered, table in self._tables.items():
+            if covered >= duration:
+                return table
+        regressor = MakeRegressor(self.plant, self.scenario.regressor)
+        table = DesiredRegressorTable(regressor, self.trajectory, duration)
+        self._tables[duration] = table
+        return table
+
+    @property
+    def design_names(self) -> list[str]:
+        """Every design, gain designs and baselines, in the scenario's order."""
+        return list(self.scenario.controller.designs)
