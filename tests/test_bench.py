@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import math
+import re
 import subprocess
 import sys
 
@@ -10,16 +12,20 @@ import numpy as np
 import pytest
 
 from blf_drake.bench import (
+    BENCH_SCENARIOS,
     CONTRACT,
     INTEGRATORS,
-    iiwa14_scenario,
+    TARGET_ARMS,
+    check_targets,
+    format_report,
     make_drake_idc_loop,
     make_plant_only,
     simulate_once,
+    timing_validity,
 )
 from blf_drake.scenario import load_scenario, prepare
 
-ARMS = ("two_link_direct_drive", "iiwa14")
+ARMS = ("two_link_direct_drive", "iiwa14", "panda")
 
 
 @pytest.fixture(scope="module")
@@ -87,12 +93,92 @@ def test_numbers_are_consistent(quick_report):
     assert "closed loop" in stdout and "(a)/(b)" in stdout
 
 
+def test_steps_are_compared_with_drake_idc(quick_report):
+    report, stdout = quick_report
+    for row in report["closed_loop"]:
+        for key in ("steps_this", "steps_drake_idc", "steps_plant_only"):
+            assert isinstance(row[key], int) and row[key] > 0, key
+        ratio = row["steps_ratio_to_drake_idc"]
+        assert math.isfinite(ratio) and ratio > 0
+        assert ratio == pytest.approx(row["steps_this"] / row["steps_drake_idc"])
+    assert "steps a/b" in stdout
+
+
+def test_validity_follows_the_final_error(quick_report):
+    report, _ = quick_report
+    for row in report["closed_loop"]:
+        ratio = row["final_error_over_delta"]
+        assert row["valid"] is (math.isfinite(ratio) and ratio < 1.0)
+        assert (row["invalid_reason"] == "") is row["valid"]
+
+
+def test_targets_cover_each_seven_dof_arm_and_integrator(quick_report):
+    report, stdout = quick_report
+    cases = {(t["arm"], t["integrator"]) for t in report["targets"]}
+    assert cases == {(arm, name) for arm in TARGET_ARMS for name in INTEGRATORS}
+    assert report["targets"] == check_targets(report["closed_loop"])
+    assert "targets (7-dof arms)" in stdout
+
+
+@pytest.mark.parametrize(
+    ("final_error_over_delta", "reason"),
+    [
+        (0.0, None),
+        (0.999, None),
+        (1.0, "past the barrier"),
+        (4.4, "4.4 ≥ 1"),
+        (math.nan, "nan"),
+        (math.inf, "inf"),
+    ],
+)
+def test_timing_validity(final_error_over_delta, reason):
+    """Inside the barrier: a timing; past it (≥ 1) or not finite: diverged."""
+    valid, why = timing_validity(final_error_over_delta)
+    if reason is None:
+        assert valid is True and why == ""
+    else:
+        assert valid is False
+        assert why.startswith("diverged") and re.search(reason, why)
+
+
+def test_a_diverged_run_is_reported_as_invalid(quick_report):
+    """A synthetic diverged RK2 row: no timing printed, a failed target."""
+    report, _ = quick_report
+    report = json.loads(json.dumps(report))
+    row = next(
+        r
+        for r in report["closed_loop"]
+        if r["arm"] == "iiwa14" and r["integrator"] == "rk2_fixed_1kHz"
+    )
+    row["final_error_over_delta"] = 4.4
+    row["valid"], row["invalid_reason"] = timing_validity(4.4)
+    report["targets"] = check_targets(report["closed_loop"])
+    text = format_report(report)
+    line = next(
+        line
+        for line in text.splitlines()
+        if line.split()[:3] == ["iiwa14", "rk2_fixed_1kHz", "NO"]
+    )
+    assert "invalid" in line and f"{row['wall_s_this']:.3f}" not in line.split()
+    assert "iiwa14, rk2_fixed_1kHz: not a valid timing" in text
+    assert "iiwa14, rk2_fixed_1kHz: stable, |e|/Δ end = 4.400 (< 1): NOT reached" in (
+        text
+    )
+    target = next(
+        t
+        for t in report["targets"]
+        if (t["arm"], t["integrator"]) == ("iiwa14", "rk2_fixed_1kHz")
+    )
+    assert target["reached"] is False
+
+
 @pytest.mark.parametrize("arm", ARMS)
 def test_drake_idc_baseline_tracks_the_desired_trajectory(arm):
     """The exact-model inverse-dynamics loop is wired right: it tracks."""
-    scenario = iiwa14_scenario() if arm == "iiwa14" else load_scenario("paper")
-    prepared = prepare(scenario)
-    diagram, plant = make_drake_idc_loop(arm, prepared.trajectory)
+    prepared = prepare(load_scenario(BENCH_SCENARIOS[arm]))
+    diagram, plant = make_drake_idc_loop(
+        prepared.scenario.arm_source(), prepared.trajectory
+    )
     _, simulator = simulate_once(
         diagram, plant, prepared.q0, prepared.v0, 1.5, INTEGRATORS["rk2_fixed_1kHz"]
     )
