@@ -325,7 +325,7 @@ def test_bad_knots_file(tmp_path):
     (tmp_path / "bad.csv").write_text("0.0, 0.0\n1.0, oops\n")
     for name, match in (
         ("missing.csv", r"knots_file = 'missing.csv': cannot read"),
-        ("bad.csv", r"knots_file = 'bad.csv': cannot read"),
+        ("bad.csv", r"knots_file = 'bad.csv': line 1 of .*bad.csv \('0.0, 0.0'\)"),
     ):
         path = tmp_path / "s.yaml"
         path.write_text(

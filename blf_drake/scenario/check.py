@@ -341,23 +341,48 @@ def _prepare_baselines(
     return result, notes
 
 
-def _read_knots_file(t: TrajectoryConfig, folder: str) -> TrajectoryConfig:
-    """``t`` with its times and knots read from ``t.knots_file``."""
+def _read_knots_file(t: TrajectoryConfig, folder: str, n: int) -> TrajectoryConfig:
+    """``t`` with its times and knots read from ``t.knots_file``: rows
+    ``t, q_1, …, q_n``, ``#`` starts a comment. Errors name the file's line."""
+    where = f"trajectory.knots_file = '{t.knots_file}'"
     path = Path(folder) / Path(t.knots_file).expanduser()
     if t.times or t.knots:
         raise ScenarioError(
-            f"trajectory.knots_file = '{t.knots_file}': give either a knots file "
-            "or times and knots, not both"
+            f"{where}: give either a knots file or times and knots, not both"
         )
     try:
-        rows = np.loadtxt(path, delimiter=",", comments="#", ndmin=2)
-    except (OSError, ValueError) as error:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
         reason = str(error).strip().splitlines()[0]
-        raise ScenarioError(
-            f"trajectory.knots_file = '{t.knots_file}': cannot read {path} ({reason})"
-        ) from None
+        raise ScenarioError(f"{where}: cannot read {path} ({reason})") from None
+    rows, previous = [], -math.inf
+    for number, line in enumerate(text.splitlines(), start=1):
+        cells = line.split("#", 1)[0].strip()
+        if not cells:
+            continue
+        at = f"{where}: line {number} of {path} ('{line.strip()}')"
+        try:
+            row = [float(cell) for cell in cells.split(",")]
+        except ValueError:
+            raise ScenarioError(f"{at}: not comma-separated numbers") from None
+        if len(row) != n + 1:
+            raise ScenarioError(
+                f"{at}: has {len(row)} values; give t and {n} joint positions "
+                f"({n + 1} values)"
+            )
+        if not all(math.isfinite(x) for x in row):
+            raise ScenarioError(f"{at}: every value must be finite")
+        if row[0] <= previous:
+            raise ScenarioError(f"{at}: times must increase (previous {previous:g})")
+        previous = row[0]
+        rows.append(row)
+    if len(rows) < 2:
+        raise ScenarioError(f"{where}: {path} needs two or more rows of knots")
     return dataclasses.replace(
-        t, knots_file="", times=rows[:, 0].tolist(), knots=rows[:, 1:].tolist()
+        t,
+        knots_file="",
+        times=[row[0] for row in rows],
+        knots=[row[1:] for row in rows],
     )
 
 
@@ -382,7 +407,7 @@ def _make_trajectory(
         return SineRamp(amplitude, frequency, t.ramp, offset)
     if t.kind == "piecewise_polynomial":
         if t.knots_file:
-            t = _read_knots_file(t, folder)
+            t = _read_knots_file(t, folder, n)
         times = vector("trajectory.times", t.times, None, positive=False)
         if times.size < 2 or np.any(np.diff(times) <= 0):
             raise ScenarioError(
