@@ -13,12 +13,15 @@ models are the package ``blf_drake`` (``package://blf_drake/iiwa14.urdf``).
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import importlib.resources
+import logging
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
 from pydrake.multibody.parsing import (
     ModelDirective,
     ModelDirectives,
@@ -115,9 +118,12 @@ def add_arm(plant: MultibodyPlant, arm: str | ArmSource) -> None:
             "directives)"
             + (", not both" if source.arm else "")
         )
-    parser = Parser(plant)
-    _apply_package_map(parser.package_map(), source)
-    if source.arm:
+    with _warnings_once(source):
+        parser = Parser(plant)
+        _apply_package_map(parser.package_map(), source)
+        if not source.arm:
+            _add_directives(plant, parser, source)
+            return
         path = find_model(source.arm, source.folder)
         try:
             parser.AddModels(str(path))
@@ -125,8 +131,38 @@ def add_arm(plant: MultibodyPlant, arm: str | ArmSource) -> None:
             raise ValueError(
                 f"arm = '{source.arm}': cannot parse the model ({_first_line(error)})"
             ) from None
-        return
-    _add_directives(plant, parser, source)
+
+
+#: The arms parsed so far in this process (their parser warnings were shown).
+_PARSED: set[str] = set()
+
+
+@contextlib.contextmanager
+def _warnings_once(source: ArmSource):
+    """Drake's parser warnings about a model, shown the first time it is
+    parsed in this process only (a scenario parses its arm once per design)."""
+    key = repr(
+        (
+            source.arm,
+            yaml_dump_typed(ModelDirectives(directives=source.directives)),
+            sorted(source.package_map.items()),
+            str(Path(source.folder).resolve()),
+        )
+    )
+    logger = logging.getLogger("drake")
+    quiet = key in _PARSED
+    if quiet:
+        logger.addFilter(_below_error)
+    try:
+        yield
+        _PARSED.add(key)
+    finally:
+        if quiet:
+            logger.removeFilter(_below_error)
+
+
+def _below_error(record: logging.LogRecord) -> bool:
+    return record.levelno >= logging.ERROR
 
 
 def _first_line(error: Exception) -> str:

@@ -351,3 +351,74 @@ def test_torque_limit_model_needs_the_model_to_give_them(tmp_path):
     text = find_scenario("paper").read_text() + "faults: {torque_limit: modle}\n"
     with pytest.raises(ScenarioError, match=r"faults\.torque_limit = 'modle'"):
         prepare(parse_scenario(text))
+
+
+def _inverse_dynamics(plant, context, q, v, vd) -> np.ndarray:
+    from pydrake.multibody.tree import MultibodyForces
+
+    plant.SetPositions(context, q)
+    plant.SetVelocities(context, v)
+    forces = MultibodyForces(plant)
+    plant.CalcForceElementsContribution(context, forces)
+    return plant.CalcInverseDynamics(context, vd, forces)
+
+
+THREE_LINK = "directives:\n- add_model: {name: arm, file: package://my_arm/urdf/three_link.urdf}\n"
+GRIPPED_IIWA = (
+    "directives:\n"
+    "- add_model: {name: iiwa, file: package://blf_drake/iiwa14.urdf}\n"
+    "- add_model: {name: gripper, file: package://my_arm/urdf/gripper.urdf}\n"
+    "- add_weld: {parent: iiwa::link_ee, child: gripper::gripper}\n"
+)
+
+
+@pytest.mark.parametrize("text", [THREE_LINK, GRIPPED_IIWA], ids=["3-link", "gripper"])
+@pytest.mark.parametrize("base", [False, True], ids=["full", "base"])
+def test_exact_regressor_on_arms_loaded_by_directives(text, base):
+    """Continuous, prismatic joints, a massless link, a fixed tool frame with a
+    mesh, drives; a second model welded on: Y θ is Drake's inverse dynamics."""
+    from blf_drake.regressor import JointTorqueRegressor
+
+    source = ArmSource(
+        directives=directives(text),
+        package_map={"my_arm": str(MODELS / "my_arm_package")},
+    )
+    plant = MakeArmPlant(DiagramBuilder(), source)
+    Y = JointTorqueRegressor(plant, base=base)
+    context = plant.CreateDefaultContext()
+    theta = Y.parameters(context)
+    rng = np.random.default_rng(7)
+    n = plant.num_velocities()
+    for _ in range(20):
+        q, v, vd = rng.uniform(-0.2, 0.2, n), rng.normal(size=n), rng.normal(size=n)
+        expected = _inverse_dynamics(plant, context, q, v, vd)
+        np.testing.assert_allclose(
+            Y.calc(q, v, vd) @ theta,
+            expected,
+            rtol=1e-9,
+            atol=1e-9 * np.abs(expected).max(),
+        )
+
+
+def test_parser_warnings_are_printed_once_per_model(tmp_path):
+    """The model is parsed for the checks and again for each design."""
+    model = (MODELS.parent.parent / "models" / "two_link_direct_drive.urdf").read_text()
+    reduction = "<mechanicalReduction>1</mechanicalReduction>"
+    assert model.count(reduction) == 2
+    (tmp_path / "arm.urdf").write_text(
+        model.replace(reduction, "<mechanicalReduction>2</mechanicalReduction>")
+    )
+    text = find_scenario("paper").read_text()
+    path = write(tmp_path, text.replace("arm: two_link_direct_drive", "arm: arm.urdf"))
+    done = subprocess.run(
+        [sys.executable, "-m", "blf_drake", "run", str(path), "--duration", "0.05"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode in (0, 1), done.stderr
+    warnings = [
+        line for line in done.stderr.splitlines() if "mechanicalReduction" in line
+    ]
+    # One per actuator, once, although three designs each parse the model.
+    assert len(warnings) == 2, done.stderr
