@@ -1,10 +1,10 @@
-"""The bound ‖χ‖ ≤ ρ1 ‖e‖ + ρ2 ‖r‖ of eq. (chiBound): estimated, and checked.
+"""The bound ‖χ‖ ≤ ρ1 ‖e‖ + ρ2 ‖r‖ of eq. (17): estimated, and checked.
 
 A user with a new arm cannot derive ρ1, ρ2 by hand. :func:`estimate_rho`
 samples the region a run can reach — t along the desired trajectory,
 |e_i| < Δ_i, ‖r‖ ≤ ``r_max`` — evaluates χ from the true model there, and
 returns the constants (ρ1, ρ2) that cover every sample while making the
-robust gain kn ρ1² + ρ2 of eq. (vr) smallest, times a safety ``margin``.
+robust gain kn ρ1² + ρ2 of eq. (19) smallest, times a safety ``margin``.
 :func:`chi_ratio` evaluates ‖χ‖ / (ρ1 ‖e‖ + ρ2 ‖r‖) along a simulated run,
 so that every run says whether the proof's premise held on it.
 """

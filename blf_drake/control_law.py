@@ -1,11 +1,11 @@
 """The control law of the paper, written once, in pure numpy.
 
 Symbols (n joints, p parameters):
-    e = qd − q                          tracking error, eq. (e)
-    r = ė + α e                         filtered error, eq. (r)
-    τ = Yd θ̂ + Kr r + Ke(e) e + vR      control torque, eq. (tau)
-    vR = (kn ρ1(‖e‖)² + ρ2(‖e‖)) r      robust damping term, eq. (vr)
-    θ̂' = Γ Ydᵀ r                        adaptation law, eq. (update)
+    e = qd − q                          tracking error, eq. (12)
+    r = ė + α e                         filtered error, eq. (13)
+    τ = Yd θ̂ + Kr r + Ke(e) e + vR      control torque, eq. (18)
+    vR = (kn ρ1(‖e‖)² + ρ2(‖e‖)) r      robust damping term, eq. (19)
+    θ̂' = Γ Ydᵀ r                        adaptation law, eq. (20)
 with α, Kr, Γ positive diagonal (stored as their diagonals), kn > 0 and
 ρ(s) = c0 + c1 s for each of ρ1, ρ2 (non-negative and non-decreasing).
 """
@@ -46,7 +46,7 @@ def check_vector(
 
 @dataclasses.dataclass(frozen=True)
 class ControlGains:
-    """The constant gains of eqs. (r), (tau), (vr), (update).
+    """The constant gains of eqs. (13), (18), (19), (20).
 
     ``alpha``, ``Kr`` (n entries) and ``Gamma`` (p entries) are the diagonals
     of positive diagonal matrices; ``rho1`` and ``rho2`` are (c0, c1) of
@@ -74,22 +74,22 @@ class ControlGains:
 
 
 def tracking_error(qd: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """e = qd − q, eq. (e)."""
+    """e = qd − q, eq. (12)."""
     return qd - q
 
 
 def filtered_error(e: np.ndarray, e_dot: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-    """r = ė + α e, eq. (r)."""
+    """r = ė + α e, eq. (13)."""
     return e_dot + alpha * e
 
 
 def rho(coefficients: tuple[float, float], s: float) -> float:
-    """ρ(s) = c0 + c1 s, the bounding function of eq. (chiBound)."""
+    """ρ(s) = c0 + c1 s, the bounding function of eq. (17)."""
     return coefficients[0] + coefficients[1] * s
 
 
 def robust_gain(gains: ControlGains, e: np.ndarray) -> float:
-    """kn ρ1(‖e‖)² + ρ2(‖e‖), the scalar gain of vR in eq. (vr)."""
+    """kn ρ1(‖e‖)² + ρ2(‖e‖), the scalar gain of vR in eq. (19)."""
     s = math.sqrt(float(e @ e))  # ‖e‖; cheaper than np.linalg.norm per call
     return gains.kn * rho(gains.rho1, s) ** 2 + rho(gains.rho2, s)
 
@@ -102,20 +102,20 @@ def control_torque(
     r: np.ndarray,
     Ke: np.ndarray,
 ) -> np.ndarray:
-    """τ = Yd θ̂ + Kr r + Ke(e) e + (kn ρ1² + ρ2) r, eqs. (tau) and (vr)."""
+    """τ = Yd θ̂ + Kr r + Ke(e) e + (kn ρ1² + ρ2) r, eqs. (18) and (19)."""
     return Yd @ theta_hat + (gains.Kr + robust_gain(gains, e)) * r + Ke * e
 
 
 def parameter_rate(gains: ControlGains, Yd: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """θ̂' = Γ Ydᵀ r, eq. (update)."""
+    """θ̂' = Γ Ydᵀ r, eq. (20)."""
     return gains.Gamma * (Yd.T @ r)
 
 
 def gain_condition_margin(gains: ControlGains, Ke: np.ndarray) -> float:
-    """λmin(Ke α) − 1/(4 kn): the theorem needs it > 0 (eq. Vldot4)."""
+    """λmin(Ke α) − 1/(4 kn): the theorem needs it > 0 (eq. (31))."""
     return float(np.min(Ke * gains.alpha) - 1.0 / (4.0 * gains.kn))
 
 
 def beta(gains: ControlGains, Ke: np.ndarray) -> float:
-    """β = min{λmin(Kr), λmin(Ke α) − 1/(4 kn)}, eq. (beta1)."""
+    """β = min{λmin(Kr), λmin(Ke α) − 1/(4 kn)}, eq. (32)."""
     return min(float(np.min(gains.Kr)), gain_condition_margin(gains, Ke))

@@ -3,7 +3,7 @@
 Drake's ``CalcInverseDynamics`` with zero applied forces returns only
 M(q) vd + C(q, v) v; gravity and joint damping enter through the plant's
 force elements. These helpers give the full left side of the paper's model,
-eq. (model): M(q) vd + C(q, v) v + G(q) + Fd v.
+eq. (1): M(q) vd + C(q, v) v + G(q) + Fd v.
 """
 
 from __future__ import annotations
@@ -73,7 +73,7 @@ def uncertain_dynamics(
     qd_ddot: np.ndarray,
     alpha: np.ndarray,
 ) -> np.ndarray:
-    """χ of the paper's eq. (chi), from the true model.
+    """χ of the paper's eq. (16), from the true model.
 
     χ = M(q)(qd'' + α ė) + C(q, q̇)(qd' + α e) + G(q) + Fd q̇ − Yd θ.
     With ID(q, v, a) = M a + C v + G + Fd v, r = ė + α e and Yd θ the

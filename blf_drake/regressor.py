@@ -1,4 +1,4 @@
-"""Linear parameterizations of the arm dynamics, eq. (prop5) of the paper:
+"""Linear parameterizations of the arm dynamics, eq. (9) of the paper:
 
     Y(q, v, vd) θ = M(q) vd + C(q, v) v + G(q) + Fd v,
 
