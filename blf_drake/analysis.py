@@ -1,7 +1,9 @@
 """Metrics and certificates of a run: what the comparison table reports.
 
 The certified bound comes from V(0) alone (see :mod:`blf_drake.barriers`):
-it holds wherever V never grows, i.e. where the theorem's conditions hold.
+it holds wherever V never grows, i.e. where the theorem's premises hold.
+:func:`theorem_check` states each premise as it held on a run
+(:data:`PREMISES`) and whether the run kept what the theorem promises.
 Everything else is read off the logged time series (1 ms or finer).
 """
 
@@ -16,11 +18,22 @@ from pydrake.systems.framework import Context
 from blf_drake.barriers import GainDesign
 from blf_drake.bounds import chi_ratio
 from blf_drake.control_law import ControlGains, beta, gain_condition_margin
+from blf_drake.premises import (
+    PREMISES,
+    RunConditions,
+    barrier_domain,
+    guarantee,
+    premises,
+)
 from blf_drake.simulation import SimulationResult
 from blf_drake.trajectories import DesiredTrajectory
 
+__all__ = ["PREMISES", "RunConditions"]
+
+
 #: Relative slack of the V̇ ≤ −β‖x‖² check (V̇ is exact up to rounding).
 VDOT_TOLERANCE = 1e-9
+
 
 #: The keys of a design's entry in the JSON report (a contract).
 REPORT_KEYS = (
@@ -42,6 +55,7 @@ REPORT_KEYS = (
     "message",
 )
 
+
 #: Keys added by :func:`theorem_check` where the true model is at hand.
 THEOREM_KEYS = (
     "chi_bound_holds",
@@ -49,6 +63,11 @@ THEOREM_KEYS = (
     "beta_min",
     "vdot_bound_holds",
     "theorem_conditions_hold",
+    "premises",
+    "guarantee_observed",
+    "guarantee_detail",
+    "barrier_domain_samples",
+    "barrier_domain_first_time",
 )
 
 
@@ -79,6 +98,9 @@ def theorem_check(
     trajectory: DesiredTrajectory,
     gains: ControlGains,
     true_arm: Sequence[tuple[float, Context]] = (),
+    *,
+    design: GainDesign,
+    conditions: RunConditions,
 ) -> dict:
     """The proof's premises and conclusion, evaluated on a run's samples.
 
@@ -93,8 +115,13 @@ def theorem_check(
     ‖χ‖ / (ρ1‖e‖ + ρ2‖r‖). ``beta_min``: the least β of eq. (beta1) along
     the run. ``vdot_bound_holds``: V̇ ≤ −β‖x‖² (eq. Vldot5) at every sample,
     within :data:`VDOT_TOLERANCE` times max(1, max |V̇|) for rounding.
-    ``theorem_conditions_hold``: the χ bound held and β_min > 0, so the
-    theorem applies to this run: V̇ ≤ 0 and the certified bound follow.
+
+    ``premises``: {name: {"holds", "detail"}} for each of :data:`PREMISES`
+    (see :func:`premises`); ``theorem_conditions_hold``: every one holds,
+    so the theorem applies to this run: V̇ ≤ 0 and the certified bound
+    follow. ``guarantee_observed`` / ``guarantee_detail``: whether the run
+    kept the promise (:func:`guarantee`). ``barrier_domain_samples`` /
+    ``barrier_domain_first_time``: :func:`barrier_domain`.
     """
     if result.Ke is None or result.Vdot is None:
         raise ValueError("the theorem check needs the run's analysis ports logged")
@@ -106,14 +133,22 @@ def theorem_check(
     betas = np.array([beta(gains, Ke_t) for Ke_t in result.Ke])
     bound = lyapunov_rate_bound(gains, result.r, result.e, result.Ke)
     slack = VDOT_TOLERANCE * max(1.0, float(np.max(np.abs(result.Vdot))))
-    chi_holds = bool(np.all(ratio <= 1.0))
-    beta_min = float(np.min(betas))
+    held = premises(
+        result, plant, trajectory, gains, true_arm, design, conditions, ratio, betas
+    )
+    observed, detail = guarantee(result, design, true_arm, conditions.accuracy)
+    count, first = barrier_domain(result, design)
     return {
-        "chi_bound_holds": chi_holds,
+        "chi_bound_holds": bool(np.all(ratio <= 1.0)),
         "worst_chi_ratio": float(np.max(ratio)),
-        "beta_min": beta_min,
+        "beta_min": float(np.min(betas)),
         "vdot_bound_holds": bool(np.all(result.Vdot <= bound + slack)),
-        "theorem_conditions_hold": chi_holds and beta_min > 0.0,
+        "theorem_conditions_hold": all(p["holds"] is True for p in held.values()),
+        "premises": held,
+        "guarantee_observed": observed,
+        "guarantee_detail": detail,
+        "barrier_domain_samples": count,
+        "barrier_domain_first_time": first,
     }
 
 

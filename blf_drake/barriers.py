@@ -14,6 +14,17 @@ In each design the gradient of the barrier term is Ke(e) e, which is what
 makes e^T Ke ė appear in V̇ (eqs. Vldot1a, Vtdot1a). Because V does not grow
 where the theorem's conditions hold, each barrier term is bounded by V(0),
 which certifies a bound on |e_i| before any simulation. Pure numpy.
+
+The barrier designs are defined for |e_i| < Δ_i only. The law can still be
+handed a *measured* |e_i| ≥ Δ_i (measurement noise, a sampled controller)
+while the true error is inside: there the tan formula is periodic (finite
+again past Δ) and the log formula negative. So the gain the law uses,
+:meth:`GainDesign.gain`, holds the formula at its value at the cap
+|e_i| = (1 − :data:`BARRIER_CAP_MARGIN`) Δ_i for every |e_i| past it: finite,
+and non-decreasing in |e_i| everywhere. The barrier term of V and its
+gradient (:meth:`GainDesign.potential_gradient`, what V̇ needs) are the
+paper's, unheld: V is evaluated on the true state, which the barrier keeps
+inside.
 """
 
 from __future__ import annotations
@@ -21,6 +32,14 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 
 import numpy as np
+
+#: The law's gain is held at |e_i| = (1 − this) Δ_i and beyond. With an
+#: exact measurement the held law differs from the paper's only in the last
+#: millionth of Δ (finer than the default accuracy, 1e-6, resolves), and the
+#: held values stay finite and accurately computed: tan k cot²(π·1e-6) ≈
+#: 1.0e11 k, its argument 3.1e-6 (1e10 ulps) short of the pole, and log
+#: k / (2e-6 Δ²).
+BARRIER_CAP_MARGIN = 1e-6
 
 
 class GainDesign(ABC):
@@ -44,10 +63,33 @@ class GainDesign(ABC):
             raise ValueError(
                 f"design '{self.name}': Delta = {self.Delta.tolist()} must be > 0"
             )
+        self._cap2 = self.cap**2  # per call of gain, hot
+
+    @property
+    def cap(self) -> np.ndarray:
+        """|e_i| from which :meth:`gain` is held: (1 − 1e-6) Δ_i, or ∞ for a
+        design with no barrier."""
+        if not self.constrains_error:
+            return np.full_like(self.Delta, np.inf)
+        return (1.0 - BARRIER_CAP_MARGIN) * self.Delta
+
+    def gain(self, e: np.ndarray) -> np.ndarray:
+        """Returns the diagonal of Ke(e) as the law uses it: the design's
+        formula, held at its value at :attr:`cap` for |e_i| past it."""
+        return self.gain_formula(np.minimum(e * e, self._cap2))
+
+    def held_at_cap(self, e: np.ndarray) -> np.ndarray:
+        """Per joint (per row of a 2-d ``e``): whether |e_i| ≥ :attr:`cap`, so
+        :meth:`gain` holds its value at the cap there."""
+        return np.abs(e) >= self.cap
+
+    def potential_gradient(self, e: np.ndarray) -> np.ndarray:
+        """∇(barrier term) = Ke(e) e with the formula unheld (|e_i| < Δ_i)."""
+        return self.gain_formula(e * e) * e
 
     @abstractmethod
-    def gain(self, e: np.ndarray) -> np.ndarray:
-        """Returns the diagonal of Ke(e)."""
+    def gain_formula(self, e2: np.ndarray) -> np.ndarray:
+        """Returns the design's Ke as a function of e_i² (unheld)."""
 
     @abstractmethod
     def potential(self, e: np.ndarray) -> float:
@@ -66,8 +108,8 @@ class LogBarrier(GainDesign):
 
     name = "log"
 
-    def gain(self, e: np.ndarray) -> np.ndarray:
-        return self.k / (self.Delta**2 - e**2)
+    def gain_formula(self, e2: np.ndarray) -> np.ndarray:
+        return self.k / (self.Delta**2 - e2)
 
     def potential(self, e: np.ndarray) -> float:
         D2 = self.Delta**2
@@ -87,8 +129,8 @@ class TanBarrier(GainDesign):
         super().__init__(k, Delta)
         self._half_pi_over_Delta2 = 0.5 * np.pi / self.Delta**2  # per call, hot
 
-    def gain(self, e: np.ndarray) -> np.ndarray:
-        return self.k * (1.0 + np.tan(self._half_pi_over_Delta2 * (e * e)) ** 2)
+    def gain_formula(self, e2: np.ndarray) -> np.ndarray:
+        return self.k * (1.0 + np.tan(self._half_pi_over_Delta2 * e2) ** 2)
 
     def potential(self, e: np.ndarray) -> float:
         D2 = self.Delta**2
@@ -107,7 +149,10 @@ class ConstantGain(GainDesign):
     constrains_error = False
 
     def gain(self, e: np.ndarray) -> np.ndarray:
-        return self.k + 0.0 * e
+        return self.k + 0.0 * e  # no barrier, nothing to hold
+
+    def gain_formula(self, e2: np.ndarray) -> np.ndarray:
+        return self.k + 0.0 * e2
 
     def potential(self, e: np.ndarray) -> float:
         return float(np.sum(0.5 * self.k * e**2))

@@ -108,7 +108,8 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
     ``estimated_state`` is (q, v), ``desired_state`` (qd, qd'),
     ``desired_acceleration`` qd''; ``generalized_force`` is τ in velocity
     order; ``estimated_parameters`` is θ̂; ``barrier_gain`` the diagonal of
-    Ke(e); ``lyapunov_value`` is
+    Ke(e) as τ uses it (held at its value at the cap for |e_i| past the
+    cap, :meth:`blf_drake.barriers.GainDesign.gain`); ``lyapunov_value`` is
     V = ½ rᵀ M(q) r + (barrier term) + ½ θ̃ᵀ Γ⁻¹ θ̃ with θ̃ = θ − θ̂, and
     ``lyapunov_rate`` its exact time derivative along the closed loop.
 
@@ -311,7 +312,8 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
         With the plant's own dynamics M q̈ = τ − C v − G − Fd v,
         M ṙ = M(qd'' + α ė) + C v + G + Fd v − τ, which is Drake's inverse
         dynamics at acceleration qd'' + α ė minus τ; ½ rᵀ Ṁ r = rᵀ C(q, v) r
-        (Property 2); the barrier term changes at (Ke e)ᵀ ė; and
+        (Property 2); the barrier term changes at (Ke e)ᵀ ė, its gradient
+        (unheld: see :mod:`blf_drake.barriers`); and
         d/dt ½ θ̃ᵀ Γ⁻¹ θ̃ = −θ̃ᵀ Γ⁻¹ θ̂'. Hence (eqs. Vldot1, Vtdot1)
         V̇ = rᵀ(ID(q, v, qd'' + α ė) − τ) + rᵀ C(q, v) r + (Ke e)ᵀ ė
             − θ̃ᵀ Γ⁻¹ θ̂'.
@@ -334,6 +336,6 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
         return float(
             s.r @ M_r_dot
             + half_r_Mdot_r
-            + (s.Ke * s.e) @ s.e_dot
+            + self._design.potential_gradient(s.e) @ s.e_dot
             - theta_tilde @ (s.theta_hat_dot / self._gains.Gamma)
         )

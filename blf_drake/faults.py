@@ -193,13 +193,19 @@ def replay_lyapunov(controller: System, result, trajectory) -> None:
     (true q, v; logged θ̂; applied τ) is replayed through the controller at
     a context of its own: V is its ``lyapunov_value`` there, and
 
-        V̇ = lyapunov_rate + rᵀ (τ_law − τ_applied),
+        V̇ = lyapunov_rate + rᵀ (τ_law − τ_applied)
+             + θ̃ᵀ Γ⁻¹ (θ̂'_law − θ̂'_measured),
 
-    since V̇ depends on τ only through rᵀ M ṙ = rᵀ (… − τ). For a sampled
-    controller the held τ is set to the applied one (the correction is 0).
-    θ̂' is the law's at the true state: exact for torque limits, and with
-    noise it omits the estimate's response to the noise. ``controller`` is
-    a paper controller (continuous or sampled), not wrapped.
+    since V̇ depends on τ only through rᵀ M ṙ = rᵀ (… − τ), and on θ̂' only
+    through −θ̃ᵀ Γ⁻¹ θ̂'. θ̂'_measured is the continuous law's rate at the
+    state the controller read, q̃ = qd − e, ṽ = qd' − (r − α e) from its
+    own logged ``tracking_error`` e and ``filtered_error`` r (equal to the
+    true state without noise, where the last term is 0); where those logs
+    are not at hand (or do not match the samples) θ̂' is the law's at the
+    true state, which omits the estimate's response to noise. For a sampled
+    controller the held τ is set to the applied one (the second term is 0)
+    and θ̂ moves in steps (the third term is not added). ``controller`` is a
+    paper controller (continuous or sampled), not wrapped.
     """
     if len(result.t) == 0:
         return
@@ -209,12 +215,22 @@ def replay_lyapunov(controller: System, result, trajectory) -> None:
         for name in ("estimated_state", "desired_state", "desired_acceleration")
     }
     sampled = controller.num_discrete_state_groups() > 0
+    measured = (
+        not sampled
+        and result.e is not None
+        and result.r is not None
+        and len(result.e) == len(result.t) == len(result.r)
+    )
+    if measured:
+        measured_context = controller.CreateDefaultContext()
+        alpha, Gamma = controller.gains.alpha, controller.gains.Gamma
     V, Vdot = [], []
     for k, t in enumerate(result.t):
+        qdd = trajectory.Eval(t)[2]
         context.SetTime(t)
         ports["estimated_state"].FixValue(context, np.r_[result.q[k], result.v[k]])
         ports["desired_state"].FixValue(context, np.r_[result.qd[k], result.qd_dot[k]])
-        ports["desired_acceleration"].FixValue(context, trajectory.Eval(t)[2])
+        ports["desired_acceleration"].FixValue(context, qdd)
         if sampled:
             context.SetDiscreteState(0, result.theta_hat[k])
             context.SetDiscreteState(1, result.tau[k])
@@ -224,7 +240,24 @@ def replay_lyapunov(controller: System, result, trajectory) -> None:
         r = controller.GetOutputPort("filtered_error").Eval(context)
         tau_law = controller.GetOutputPort("generalized_force").Eval(context)
         V.append(controller.GetOutputPort("lyapunov_value").Eval(context)[0])
-        Vdot.append(rate + r @ (tau_law - result.tau[k]))
+        rate += r @ (tau_law - result.tau[k])
+        if measured:
+            e_m, r_m = result.e[k], result.r[k]
+            measured_context.SetTime(t)
+            ports["estimated_state"].FixValue(
+                measured_context,
+                np.r_[result.qd[k] - e_m, result.qd_dot[k] - (r_m - alpha * e_m)],
+            )
+            ports["desired_state"].FixValue(
+                measured_context, np.r_[result.qd[k], result.qd_dot[k]]
+            )
+            ports["desired_acceleration"].FixValue(measured_context, qdd)
+            measured_context.SetContinuousState(result.theta_hat[k])
+            theta_tilde = controller.theta - result.theta_hat[k]
+            law = controller.EvalTimeDerivatives(context).CopyToVector()
+            read = controller.EvalTimeDerivatives(measured_context).CopyToVector()
+            rate += theta_tilde @ ((law - read) / Gamma)
+        Vdot.append(rate)
     result.V = np.array(V)
     result.Vdot = np.array(Vdot)
 

@@ -356,7 +356,7 @@ class SampledConstrainedAdaptiveController(TrueModel, SampledAdaptiveController)
         return float(
             r @ M_r_dot
             + r @ coriolis_bilinear(plant, plant_context, q, v, r)
-            + (self._design.gain(e) * e) @ e_dot
+            + self._design.potential_gradient(e) @ e_dot
             - theta_tilde @ (self._DesiredRegressor(context).T @ r)
         )
 

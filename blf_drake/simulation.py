@@ -13,22 +13,66 @@ simulation's context at time t (a scaled arm at t = 0, a payload picked up
 later). After each, every system that models the true arm for its analysis
 (a method ``SetTrueParameters(plant_context)``) is given the new parameters,
 so V, V̇ and θ̃ follow the arm actually simulated; τ never reads them.
+
+Every run is bounded: the monitor counts Drake's steps, and a run whose
+steps pass ``IntegratorSettings.max_steps`` (default
+:data:`DEFAULT_MAX_STEPS`) stops there, with status ``failed`` and a
+message saying where it stood (a runaway closed loop, e.g. a huge Γ or
+initial velocity, makes the error-controlled step tiny and would otherwise
+run for hours). A run taking more than :data:`PROGRESS_AFTER_S` shows its
+simulated time and steps on a terminal (stderr, in the main process only),
+on one line rewritten at most every :data:`PROGRESS_EVERY_S` and cleared
+at the end.
+
+Drake's Simulator ends a step at every event, whatever the integrator's
+step: the loggers' samples (every :data:`LOG_PERIOD`), noise and controller
+samples, the changes of the true arm. A fixed step longer than the log
+period was therefore cut to it (RK2 with a 0.04 s step took 1 ms steps);
+:attr:`IntegratorSettings.log_period` logs a fixed-step run at a multiple
+of its step instead, so that the step is the one taken.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import math
+import multiprocessing
+import sys
 import time
 import typing
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import Context, Diagram, EventStatus, System
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import (
+    ApplySimulatorConfig,
+    GetIntegrationSchemes,
+    Simulator,
+    SimulatorConfig,
+)
+from pydrake.systems.framework import (
+    Context,
+    Diagram,
+    DiagramBuilder,
+    EventStatus,
+    System,
+)
+from pydrake.systems.primitives import ConstantVectorSource, Integrator
 
 from blf_drake.diagram import ClosedLoop
 
 STATUSES = ("ok", "constraint_violated", "barrier_crossed", "failed")
+#: The default step budget of one run (``simulator.max_steps``): 21x the
+#: 23,545 steps of the paper's 20 s run; at the 0.2–0.3 ms a step measured
+#: for a Python controller, a run that spends it takes 2–3 minutes.
+DEFAULT_MAX_STEPS = 500_000
+#: The loggers' sample period [s] (a fixed-step run: see IntegratorSettings).
+LOG_PERIOD = 1e-3
+#: A run's progress shows on a terminal once it has taken this long [s],
+#: then at most once every PROGRESS_EVERY_S.
+PROGRESS_AFTER_S = 3.0
+PROGRESS_EVERY_S = 1.0
 
 #: A change of the true arm: (t, f), f(plant, plant_context) at time t.
 PlantChange = tuple[float, Callable[[typing.Any, Context], None]]
@@ -38,15 +82,37 @@ PlantChange = tuple[float, Callable[[typing.Any, Context], None]]
 class IntegratorSettings:
     """Which of Drake's integrators steps the closed loop.
 
-    ``scheme`` is a Drake ``SimulatorConfig.integration_scheme`` name;
-    with ``error_control`` the step adapts to ``accuracy`` (up to
-    ``max_step_size``), without it every step is ``max_step_size``.
+    ``scheme`` is a Drake ``SimulatorConfig.integration_scheme`` name
+    (:func:`integration_schemes`); with ``error_control`` the step adapts
+    to ``accuracy`` (up to ``max_step_size``), without it (or for a scheme
+    without error control, such as RK2) every step is ``max_step_size``
+    (:attr:`fixed_step`). A run stops after ``max_steps`` steps.
     """
 
     scheme: str = "runge_kutta3"
     accuracy: float = 1e-6
     max_step_size: float = 1e-3
     error_control: bool = True
+    max_steps: int = DEFAULT_MAX_STEPS
+
+    @property
+    def fixed_step(self) -> bool:
+        """Whether Drake steps at ``max_step_size`` (see :func:`takes_fixed_steps`)."""
+        return takes_fixed_steps(self.scheme, self.error_control)
+
+    @property
+    def log_period(self) -> float:
+        """The loggers' period: :data:`LOG_PERIOD`, or for a fixed step h the
+        smallest multiple k h ≥ LOG_PERIOD (h itself if h ≥ LOG_PERIOD).
+
+        Drake ends a step at every log sample; a period that is a multiple
+        of h lets every step be h.
+        """
+        if not self.fixed_step:
+            return LOG_PERIOD
+        h = self.max_step_size
+        # 1e-9: 1 ms / 0.1 ms is 10 up to rounding, not 11.
+        return max(1, math.ceil(LOG_PERIOD / h - 1e-9)) * h
 
     def to_simulator_config(self) -> SimulatorConfig:
         return SimulatorConfig(
@@ -57,6 +123,39 @@ class IntegratorSettings:
             target_realtime_rate=0.0,
             publish_every_time_step=False,
         )
+
+
+def integration_schemes() -> list[str]:
+    """The integrator names Drake's ``SimulatorConfig`` accepts (from Drake)."""
+    return list(GetIntegrationSchemes())
+
+
+@functools.cache
+def takes_fixed_steps(scheme: str, error_control: bool) -> bool:
+    """Whether Drake's integrator ``scheme`` takes fixed steps, asked of Drake.
+
+    ``ApplySimulatorConfig`` puts an integrator without error control (RK2,
+    explicit Euler…) in fixed-step mode whatever ``use_error_control``
+    says; this applies the config to a small diagram and reads the mode.
+    Raises ValueError listing the schemes for an unknown name.
+    """
+    schemes = integration_schemes()
+    if scheme not in schemes:
+        raise ValueError(
+            f"simulator.integrator = '{scheme}': choose one of {', '.join(schemes)}"
+        )
+    builder = DiagramBuilder()
+    state = builder.AddSystem(Integrator(1))
+    source = builder.AddSystem(ConstantVectorSource([0.0]))
+    builder.Connect(source.get_output_port(), state.get_input_port())
+    # CENIC looks for a MultibodyPlant named "plant".
+    builder.AddNamedSystem("plant", MultibodyPlant(0.0)).Finalize()
+    simulator = Simulator(builder.Build())
+    ApplySimulatorConfig(
+        SimulatorConfig(integration_scheme=scheme, use_error_control=error_control),
+        simulator,
+    )
+    return simulator.get_integrator().get_fixed_step_mode()
 
 
 @dataclasses.dataclass
@@ -90,27 +189,94 @@ class SimulationResult:
     plant_changes: list[dict] = dataclasses.field(default_factory=list)
 
 
-class _BarrierMonitor:
-    """Checks |e_i| < Δ_i after every step; see the module docstring."""
+class _Progress:
+    """The simulated time and steps of a long run, on one line of a terminal."""
 
-    def __init__(self, loop: ClosedLoop):
-        self._loop = loop
+    def __init__(self, name: str, duration: float, max_steps: int, stream):
+        self._text = f"  {name}: t = {{:.4g}} of {duration:g} s, {{}} steps"
+        self._text += f" (budget {max_steps})"
+        self._stream = stream
+        self._next = time.perf_counter() + PROGRESS_AFTER_S
+        self._width = 0
+
+    def update(self, t: float, steps: int) -> None:
+        now = time.perf_counter()
+        if now < self._next:
+            return
+        self._next = now + PROGRESS_EVERY_S
+        line = self._text.format(t, steps)
+        self._stream.write("\r" + line.ljust(self._width))
+        self._stream.flush()
+        self._width = len(line)
+
+    def clear(self) -> None:
+        if self._width:
+            self._stream.write("\r" + " " * self._width + "\r")
+            self._stream.flush()
+            self._width = 0
+
+
+def _terminal():
+    """stderr if it is a terminal and this is the main process (not a worker
+    of a pool, whose lines would mix with the pool's progress bar), else None."""
+    try:
+        tty = sys.stderr.isatty()
+    except (AttributeError, ValueError):  # replaced, or closed
+        return None
+    return sys.stderr if tty and multiprocessing.parent_process() is None else None
+
+
+class _BarrierMonitor:
+    """After every step: the step budget, the progress line, and |e_i| < Δ_i
+    (see the module docstring)."""
+
+    def __init__(
+        self,
+        loop: ClosedLoop,
+        simulator: Simulator,
+        duration: float,
+        max_steps: int,
+        progress: _Progress | None = None,
+    ):
+        self._loop, self._simulator = loop, simulator
+        self._duration, self._max_steps = duration, max_steps
+        self._progress = progress
+        self._last_time = 0.0
         self.first_violation_time: float | None = None
         self.crossing_message: str | None = None
+        self.budget_message: str | None = None
 
     def __call__(self, root_context) -> EventStatus:
+        t = root_context.get_time()
+        steps = self._simulator.get_num_steps_taken()
+        if self._progress is not None:
+            self._progress.update(t, steps)
+        status = self._check_barrier(root_context, t)
+        if status is not None:
+            return status
+        last_step, self._last_time = t - self._last_time, t
+        if steps < self._max_steps:
+            return EventStatus.Succeeded()
+        self.budget_message = (
+            f"stopped at t = {t:.6g} s of {self._duration:g} s: the step budget "
+            f"simulator.max_steps = {self._max_steps} is spent (last step "
+            f"{last_step:.3g} s)"
+        )
+        # Named after the diagram: a Python system here crashes pydrake.
+        return EventStatus.ReachedTermination(self._loop.diagram, self.budget_message)
+
+    def _check_barrier(self, root_context, t: float) -> EventStatus | None:
         # e = qd − q straight from the source and the plant: reading the
         # controller's port would compute τ once more per step.
         e = self._loop.tracking_error(root_context)
         Delta = self._loop.Delta
         ratio = np.abs(e) / Delta
         if np.all(ratio < 1.0):
-            return EventStatus.Succeeded()
-        t = root_context.get_time()
+            return None
         if self.first_violation_time is None:
             self.first_violation_time = t
         if not self._loop.stop_at_barrier and np.all(np.isfinite(e)):
-            return EventStatus.Succeeded()
+            return None
         i = int(np.nanargmax(ratio)) if np.any(np.isfinite(ratio)) else 0
         self.crossing_message = (
             f"joint {i + 1} reached the barrier at t = {t:.6g} s: "
@@ -128,8 +294,13 @@ def Simulate(
     v0: np.ndarray,
     integrator: IntegratorSettings | None = None,
     plant_changes: Sequence[PlantChange] = (),
+    progress: bool | None = None,
 ) -> SimulationResult:
     """Simulates ``loop`` from plant state (q0, v0) and θ̂(0) for ``duration``.
+
+    At most ``integrator.max_steps`` steps (then status 'failed'); with
+    ``progress`` (None: when stderr is a terminal) a run taking longer than
+    :data:`PROGRESS_AFTER_S` shows its progress there.
 
     ``plant_changes``: (t, f) pairs; each f(plant, plant_context) changes the
     true arm at time t (see the module docstring). Those at t ≤ 0 are applied
@@ -173,7 +344,13 @@ def Simulate(
 
     V_initial = lyapunov_value()
 
-    monitor = _BarrierMonitor(loop)
+    stream = _terminal() if progress is None else (sys.stderr if progress else None)
+    line = (
+        None
+        if stream is None
+        else _Progress(loop.name, duration, integrator.max_steps, stream)
+    )
+    monitor = _BarrierMonitor(loop, simulator, duration, integrator.max_steps, line)
     simulator.set_monitor(monitor)
     status, message = "ok", ""
     applied: list[dict] = []
@@ -184,18 +361,26 @@ def Simulate(
         # the loggers carry over; only the parameters change between them.
         for t, f in later:
             simulator.AdvanceTo(t)
+            if monitor.budget_message is not None:
+                break
             V_before = lyapunov_value()
             f(plant, plant_context)
             SetTrueParameters(diagram, plant_context)
             applied.append(
                 {"time": t, "V_before": V_before, "V_after": lyapunov_value()}
             )
-        simulator.AdvanceTo(duration)
+        else:
+            simulator.AdvanceTo(duration)
     except RuntimeError as error:
         if monitor.crossing_message is not None:
             status, message = "barrier_crossed", monitor.crossing_message
         else:
             status, message = "failed", _failure_message(loop, root, error)
+    finally:
+        if line is not None:
+            line.clear()
+    if monitor.budget_message is not None:
+        status, message = "failed", monitor.budget_message
     wall_time = time.perf_counter() - start
     if status == "ok" and monitor.first_violation_time is not None:
         status = "constraint_violated"

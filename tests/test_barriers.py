@@ -94,3 +94,56 @@ def test_bad_design_arguments():
         make_gain_design("tan", K, DELTA * 0)
     with pytest.raises(ValueError, match="must match the number of joints"):
         make_gain_design("const", K[:2], DELTA)
+
+
+@pytest.mark.parametrize("design_class", [LogBarrier, TanBarrier])
+def test_gain_past_the_bound_is_held_at_the_cap(design_class):
+    """Measured |e| ≥ Δ (noise, sampling): the gain is its value at the cap
+    (1 − 1e-6) Δ, finite and positive, never the formula's tan branch past
+    Δ (finite again) nor the log formula's negative value."""
+    design = design_class(K, DELTA)
+    cap = (1 - 1e-6) * DELTA
+    np.testing.assert_allclose(design.cap, cap, rtol=1e-15)
+    if design_class is TanBarrier:  # k (1 + tan²(π/2 (1 − ε)²)), computed here
+        at_cap = K * (1 + np.tan(np.pi / 2 * (1 - 1e-6) ** 2) ** 2)
+        assert np.all(at_cap > 1e10 * K)
+    else:
+        at_cap = K / (DELTA**2 * (1 - (1 - 1e-6) ** 2))
+    np.testing.assert_allclose(design.gain(cap), at_cap, rtol=1e-9)
+    just_below = design.gain((1 - 1e-5) * DELTA)
+    for ratio in (1 - 1e-6, 1.0, 1.0 + 1e-9, 1.008, 1.5, 2.0, 10.0):
+        for sign in (1.0, -1.0):
+            gain = design.gain(sign * ratio * DELTA)
+            assert np.all(np.isfinite(gain)) and np.all(gain > 0)
+            assert np.all(gain >= just_below)
+            np.testing.assert_allclose(gain, at_cap, rtol=1e-9)
+            assert np.all(design.held_at_cap(sign * ratio * DELTA))
+    # The formula itself past Δ: what the law no longer uses.
+    assert np.all(design.gain_formula((1.5 * DELTA) ** 2) < 0.01 * at_cap)
+    # Non-decreasing in |e| over 0..2Δ, and held only from the cap on.
+    ratios = np.linspace(0.0, 2.0, 4001)
+    gains = np.array([design.gain(x * DELTA) for x in ratios])
+    assert np.all(np.diff(gains, axis=0) >= 0.0)
+    assert not np.any(design.held_at_cap(0.999 * DELTA))
+
+
+@pytest.mark.parametrize("design_class", DESIGNS)
+def test_potential_gradient_is_the_unheld_gain_times_error(design_class, rng):
+    """V̇'s barrier term uses the gradient of the potential, unheld."""
+    design = design_class(K, DELTA)
+    for _ in range(20):
+        e = rng.uniform(-0.95, 0.95, 3) * DELTA
+        np.testing.assert_allclose(
+            design.potential_gradient(e), design.gain(e) * e, rtol=1e-15
+        )
+    e = (1 - 1e-7) * DELTA  # past the cap, inside Δ: the gradient still grows
+    np.testing.assert_allclose(
+        design.potential_gradient(e), design.gain_formula(e**2) * e, rtol=1e-15
+    )
+
+
+def test_const_has_no_cap():
+    const = ConstantGain(K, DELTA)
+    assert np.all(np.isinf(const.cap))
+    assert not np.any(const.held_at_cap(10 * DELTA))
+    np.testing.assert_allclose(const.gain(10 * DELTA), K)

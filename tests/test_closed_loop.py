@@ -3,12 +3,13 @@
 import numpy as np
 import pytest
 
-from blf_drake.analysis import design_report
+from blf_drake.analysis import PREMISES, design_report
 from blf_drake.scenario import (
     find_scenario,
     load_scenario,
     parse_scenario,
     prepare,
+    report_design,
     run_design,
 )
 
@@ -108,6 +109,21 @@ def test_report_agrees_with_the_run(paper, design):
     assert report["violated"] == (design == "const")
     assert report["max_Vdot"] < 0
     assert (report["certified_e_bound"] is None) == (design == "const")
+
+
+@pytest.mark.parametrize("design", DESIGNS)
+def test_every_premise_holds_on_the_paper_run(paper, design):
+    """Over the 20 s: χ bounded, β > 0, no fault, V and V̇ consistent, the arm
+    in the closed form's class; and the promise kept (for const: V only)."""
+    prepared, results = paper
+    report = report_design(prepared, results[design])
+    assert list(report["premises"]) == list(PREMISES)
+    assert all(p["holds"] is True for p in report["premises"].values()), report[
+        "premises"
+    ]
+    assert report["theorem_conditions_hold"]
+    assert report["guarantee_observed"], report["guarantee_detail"]
+    assert report["barrier_domain_samples"] == 0
 
 
 def test_fixed_step_integrator_crossing_the_barrier_is_stopped():

@@ -490,3 +490,41 @@ def test_every_controller_kind_takes_the_true_parameters(design, edit):
     theta_term = 0.5 * (1.3 * nominal) @ (1.3 * nominal / prepared.gains.Gamma)
     assert result.V_initial >= theta_term
     assert result.V_initial - theta_term < 0.01 * theta_term
+
+
+def test_replayed_lyapunov_rate_under_noise_is_that_of_the_noisy_law():
+    """Noise held 5 ms, logged every 1 ms: within each hold V̇ is continuous,
+    and Simpson's ∫V̇ over its last 4 ms must be the change of V there.
+    That holds only with θ̂' of the law at the state the controller read
+    (here off the true one by σ_v = 0.05 rad/s)."""
+    prepared = paper("faults: {noise_v: 0.05, noise_period: 0.005}\n", 1.0)
+    _, result = run(prepared)
+    assert result.status == "ok", result.message
+    errors, scale = [], 0.0
+    for m in range(len(result.t) // 5 - 1):
+        hold = slice(5 * m + 1, 5 * m + 6)  # samples that carry noise sample m
+        t, V, Vdot = result.t[hold], result.V[hold], result.Vdot[hold]
+        errors.append(simpson(Vdot, t) - (V[-1] - V[0]))
+        scale = max(scale, np.max(np.abs(Vdot)) * (t[-1] - t[0]))
+    # Measured 1.4e-6 of the largest |∫V̇| over a hold (0.43 with θ̂' of the
+    # law at the true state instead).
+    assert np.max(np.abs(errors)) < 1e-4 * scale
+
+
+def test_noise_and_a_payload_replay_every_segment_at_its_samples():
+    """Faults and a change of the true arm: the replayed analysis has one row
+    per logged sample (each segment sliced whole), and ∫V̇ = ΔV holds within
+    each segment, V and V̇ along the true state."""
+    noise = "faults: {noise_v: 0.001, payload: {mass: 0.5, time: 1.0}}\n"
+    prepared = paper(noise, 2.0)
+    _, result = run(prepared)
+    samples = len(result.t)
+    for name in ("e", "r", "V", "Vdot"):
+        assert getattr(result, name).shape[0] == samples, name
+    k = int(np.flatnonzero(result.t == 1.0)[0])
+    for part in (slice(0, k + 1), slice(k + 1, samples - 1)):  # odd counts
+        t, V, Vdot = result.t[part], result.V[part], result.Vdot[part]
+        # Noise makes V̇ jump at each noise sample: a looser quadrature bound.
+        np.testing.assert_allclose(simpson(Vdot, t), V[-1] - V[0], rtol=1e-2)
+    report = report_design(prepared, result)
+    assert report["barrier_domain_samples"] is not None

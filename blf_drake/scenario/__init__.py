@@ -26,7 +26,8 @@ from blf_drake.config import (
     shipped_scenarios,
 )
 from blf_drake.scenario.build import build_loop
-from blf_drake.scenario.check import nominal_model_scale, prepare
+from blf_drake.scenario.check import prepare
+from blf_drake.scenario.parts import nominal_model_scale
 from blf_drake.scenario.prepared import PreparedScenario
 from blf_drake.scenario.report import report_design
 from blf_drake.scenario.run import complete_analysis, run_design, simulate_design

@@ -4,113 +4,100 @@
 :mod:`blf_drake.config`) and builds its objects: the arm's plant, the
 trajectory, the gains of every design, the faults and the true arm. Errors
 are :class:`~blf_drake.config.ScenarioError`, naming the field and value.
+Besides each value on its own it refuses what would make a run hurt: a
+non-physical arm (:mod:`.physical`), a run past its budgets or an accuracy
+that cannot resolve the bound (:mod:`.budgets`). The parts are checked in
+:mod:`.parts`.
 """
 
-import dataclasses
-import math
-import typing
-from pathlib import Path
-
 import numpy as np
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import DiagramBuilder
 
 from blf_drake import limits
-from blf_drake.barrier_filter import BarrierFilterGains
 from blf_drake.barriers import GAIN_DESIGNS, make_gain_design
-from blf_drake.baselines import BASELINES, ComputedTorqueGains
+from blf_drake.baselines import BASELINES
 from blf_drake.bounds import estimate_rho
 from blf_drake.config import (
     DESIGN_KEYS,
     DESIRED_REGRESSORS,
-    NOMINAL_FALLBACK_SCALE,
     REGRESSORS,
-    TRAJECTORY_KINDS,
     ControllerConfig,
     DesignConfig,
-    FaultsConfig,
     Scenario,
     ScenarioError,
-    TrajectoryConfig,
+    SimulatorSettingsConfig,
+    SweepConfig,
+    check_types,
     yaml_fields,
 )
 from blf_drake.control_law import ControlGains, check_vector
 from blf_drake.diagram import (
-    MakeArmPlant,
     MakeRegressor,
 )
-from blf_drake.faults import (
-    Faults,
-    TrueArm,
-    true_theta_parts,
+from blf_drake.scenario.budgets import (
+    check_accuracy,
+    check_scenario_budgets,
 )
+from blf_drake.scenario.parts import (
+    make_trajectory,
+    prepare_baselines,
+    prepare_faults,
+    prepare_true_arm,
+)
+from blf_drake.scenario.physical import check_mass_matrix, make_plant
 from blf_drake.scenario.prepared import PreparedScenario
-from blf_drake.simulation import IntegratorSettings
-from blf_drake.slotine_li import SlotineLiGains
-from blf_drake.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
-
-
-def _checked(check, *args, **kwargs):
-    try:
-        return check(*args, **kwargs)
-    except ValueError as error:
-        raise ScenarioError(str(error)) from None
-
-
-def _number(name: str, value: float, *, positive: bool = False) -> float:
-    if not math.isfinite(value):
-        raise ScenarioError(f"{name} = {value}: must be finite (no NaN or infinity)")
-    if positive and value <= 0:
-        raise ScenarioError(f"{name} = {value}: must be > 0")
-    return float(value)
+from blf_drake.scenario.values import checked, finite_number
+from blf_drake.simulation import IntegratorSettings, integration_schemes
 
 
 def prepare(scenario: Scenario) -> PreparedScenario:
     """Checks every value of ``scenario`` against its arm; builds its objects.
 
-    Loads the arm model (to learn n and p) but simulates nothing.
+    Loads the arm model (to learn n and p) but simulates nothing. Every
+    error, a wrong type set in Python included, is a ScenarioError.
     """
+    check_types(scenario)
     s = scenario
-    _number("duration", s.duration, positive=True)
-    _number("theta_hat0_scale", s.theta_hat0_scale)
+    finite_number("duration", s.duration, positive=True)
+    finite_number("theta_hat0_scale", s.theta_hat0_scale)
     if s.regressor not in REGRESSORS:
         raise ScenarioError(
             f"regressor = '{s.regressor}': choose one of {', '.join(REGRESSORS)}"
         )
     c = s.controller
     _check_design_names(c)
-    sim = s.simulator
-    _number("simulator.accuracy", sim.accuracy, positive=True)
-    _number("simulator.max_step_size", sim.max_step_size, positive=True)
-    if sim.desired_regressor not in DESIRED_REGRESSORS:
-        raise ScenarioError(
-            f"simulator.desired_regressor = '{sim.desired_regressor}': choose one "
-            f"of {', '.join(DESIRED_REGRESSORS)}"
-        )
+    integrator = _integrator_settings(s.simulator)
+    sample_period = _sample_period(c)
+    check_sweep(s.sweep)
 
-    plant = _checked(MakeArmPlant, DiagramBuilder(), s.arm_source())
+    plant = make_plant(s.arm_source())
     n = plant.num_velocities()
-    regressor = _checked(MakeRegressor, plant, s.regressor)
+    regressor = checked(MakeRegressor, plant, s.regressor)
     p = regressor.num_parameters
 
     def vector(name, value, size, **kw):
-        return _checked(check_vector, name, value, size, **kw)
+        return checked(check_vector, name, value, size, **kw)
 
-    trajectory = _make_trajectory(s.trajectory, n, vector, s.duration, s.folder)
+    faults = prepare_faults(s.faults, plant, vector)
+    # Before anything sized by the duration (the Yd table, the limit checks).
+    check_scenario_budgets(s, integrator, plant, p, s.duration, faults, sample_period)
+    trajectory = make_trajectory(s.trajectory, n, vector, s.duration, s.folder)
     q0 = vector("initial_state.q", s.initial_state.q, n, positive=False)
     v0 = vector("initial_state.v", s.initial_state.v, n, positive=False)
-    _checked(limits.check_initial_position, plant, q0)
-    _checked(limits.check_trajectory_limits, plant, trajectory, s.duration)
+    check_mass_matrix(plant, q0, s.arm_source())
+    checked(limits.check_initial_position, plant, q0)
+    checked(limits.check_trajectory_limits, plant, trajectory, s.duration)
     Delta = vector("controller.Delta", c.Delta, n)
+    check_accuracy(integrator, Delta)
     Gamma = vector("controller.Gamma", c.Gamma, p if len(c.Gamma) != 1 else 1)
     alpha = vector("controller.alpha", c.alpha, n)
     kn = vector("controller.kn", [c.kn], 1)[0]
     rho_estimate = None
+    # Checked whether or not rho is 'auto'.
+    r_max = finite_number("controller.rho_r_max", c.rho_r_max, positive=True)
+    margin = finite_number("controller.rho_margin", c.rho_margin, positive=True)
+    if margin < 1.0:
+        raise ScenarioError(f"controller.rho_margin = {margin}: must be >= 1")
     if c.rho == "auto":
-        r_max = _number("controller.rho_r_max", c.rho_r_max, positive=True)
-        margin = _number("controller.rho_margin", c.rho_margin, positive=True)
-        if margin < 1.0:
-            raise ScenarioError(f"controller.rho_margin = {margin}: must be >= 1")
         rho_estimate = estimate_rho(
             plant,
             trajectory,
@@ -146,7 +133,7 @@ def prepare(scenario: Scenario) -> PreparedScenario:
         for name, d in c.designs.items()
         if name in GAIN_DESIGNS
     }
-    baseline_gains, notes = _prepare_baselines(c, n, gains, s.theta_hat0_scale, vector)
+    baseline_gains, notes = prepare_baselines(c, n, gains, s.theta_hat0_scale, vector)
     e0 = trajectory.Eval(0.0)[0] - q0
     for i in range(n):
         if abs(e0[i]) >= Delta[i]:
@@ -154,12 +141,6 @@ def prepare(scenario: Scenario) -> PreparedScenario:
                 f"initial_state.q[{i}] = {q0[i]}: the initial error |e_{i + 1}(0)| = "
                 f"{abs(e0[i]):.6g} must be < controller.Delta[{i}] = {Delta[i]}"
             )
-    integrator = IntegratorSettings(
-        scheme=sim.integrator,
-        accuracy=sim.accuracy,
-        max_step_size=sim.max_step_size,
-        error_control=sim.error_control,
-    )
     return PreparedScenario(
         s,
         trajectory,
@@ -172,82 +153,60 @@ def prepare(scenario: Scenario) -> PreparedScenario:
         rho_estimate,
         baselines=baseline_gains,
         Delta=Delta,
-        sample_period=_sample_period(c),
+        sample_period=sample_period,
         notes=notes,
-        faults=_prepare_faults(s.faults, plant, vector),
-        true_arm=_prepare_true_arm(s.faults, plant, s.duration, vector),
+        faults=faults,
+        true_arm=prepare_true_arm(s.faults, plant, s.duration, vector),
     )
 
 
-def _prepare_faults(f: FaultsConfig, plant: MultibodyPlant, vector) -> Faults:
-    for key in ("noise_q", "noise_v"):
-        if _number(f"faults.{key}", getattr(f, key)) < 0:
-            raise ScenarioError(f"faults.{key} = {getattr(f, key)}: must be >= 0")
-    period = _number("faults.noise_period", f.noise_period, positive=True)
-    if isinstance(f.torque_limit, str):
-        limit = _model_torque_limit(f.torque_limit, plant)
-    elif f.torque_limit:
-        limit = vector("faults.torque_limit", f.torque_limit, plant.num_velocities())
-    else:
-        limit = ()
-    return Faults(
-        noise_q=float(f.noise_q),
-        noise_v=float(f.noise_v),
-        noise_period=period,
-        noise_seed=int(f.noise_seed),
-        torque_limit=tuple(float(x) for x in limit),
+def _integrator_settings(sim: SimulatorSettingsConfig) -> IntegratorSettings:
+    """The simulator: section, checked (Drake's integrator names listed)."""
+    schemes = integration_schemes()
+    if sim.integrator not in schemes:
+        raise ScenarioError(
+            f"simulator.integrator = '{sim.integrator}': choose one of "
+            f"{', '.join(schemes)}"
+        )
+    finite_number("simulator.accuracy", sim.accuracy, positive=True)
+    finite_number("simulator.max_step_size", sim.max_step_size, positive=True)
+    if sim.desired_regressor not in DESIRED_REGRESSORS:
+        raise ScenarioError(
+            f"simulator.desired_regressor = '{sim.desired_regressor}': choose one "
+            f"of {', '.join(DESIRED_REGRESSORS)}"
+        )
+    if sim.max_steps < 1:
+        raise ScenarioError(f"simulator.max_steps = {sim.max_steps}: must be >= 1")
+    finite_number("simulator.max_log_megabytes", sim.max_log_megabytes, positive=True)
+    return IntegratorSettings(
+        scheme=sim.integrator,
+        accuracy=float(sim.accuracy),
+        max_step_size=float(sim.max_step_size),
+        error_control=bool(sim.error_control),
+        max_steps=int(sim.max_steps),
     )
 
 
-def _model_torque_limit(value: str, plant: MultibodyPlant) -> np.ndarray:
-    """``faults.torque_limit: model``: the model's effort limits, all given."""
-    if value != "model":
-        raise ScenarioError(
-            f"faults.torque_limit = '{value}': give one limit per joint, or "
-            "'model' for the model's effort limits"
-        )
-    effort = limits.effort_limits(plant)
-    names = limits.velocity_joint_names(plant)
-    missing = [names[i] for i in np.flatnonzero(~np.isfinite(effort))]
-    if missing:
-        raise ScenarioError(
-            "faults.torque_limit = 'model': the model gives no effort limit for "
-            f"joint {', '.join(repr(m) for m in missing)}; give the limits as a list"
-        )
-    return effort
-
-
-def _prepare_true_arm(
-    f: FaultsConfig, plant: MultibodyPlant, duration: float, vector
-) -> TrueArm:
-    """faults.true_theta_scale and faults.payload, checked against the arm."""
-    scale = f.true_theta_scale
+def check_sweep(sweep: SweepConfig) -> None:
+    """The sweep: section's values (checked by prepare, used or not)."""
+    for key in ("initial_error", "true_theta_spread"):
+        value = finite_number(f"sweep.{key}", getattr(sweep, key))
+        if not 0.0 <= value < 1.0:
+            raise ScenarioError(f"sweep.{key} = {value}: must be in [0, 1)")
+    scale = sweep.theta_hat0_scale
     if scale:
-        parts = true_theta_parts(plant)
-        if len(scale) not in (1, parts.total):
+        if len(scale) != 2:
             raise ScenarioError(
-                f"faults.true_theta_scale = {scale}: give 1 value or {parts.total} "
-                f"({parts.describe()})"
+                f"sweep.theta_hat0_scale = {list(scale)}: give [low, high]"
             )
-        for i, value in enumerate(scale):
-            _number(f"faults.true_theta_scale[{i}]", value, positive=True)
-    payload = f.payload
-    mass = _number("faults.payload.mass", payload.mass)
-    if mass < 0:
-        raise ScenarioError(f"faults.payload.mass = {payload.mass}: must be >= 0")
-    time = _number("faults.payload.time", payload.time)
-    if not 0.0 <= time <= duration:
-        raise ScenarioError(
-            f"faults.payload.time = {payload.time}: must be in [0, duration = "
-            f"{duration:g}]"
+        low, high = (
+            finite_number(f"sweep.theta_hat0_scale[{i}]", x)
+            for i, x in enumerate(scale)
         )
-    position = vector("faults.payload.position", payload.position, 3, positive=False)
-    return TrueArm(
-        theta_scale=tuple(float(x) for x in scale),
-        payload_mass=mass,
-        payload_time=time,
-        payload_position=tuple(float(x) for x in position),
-    )
+        if not 0.0 <= low <= high:
+            raise ScenarioError(
+                f"sweep.theta_hat0_scale = {list(scale)}: need 0 <= low <= high"
+            )
 
 
 def _check_design_names(c: ControllerConfig) -> None:
@@ -271,165 +230,9 @@ def _check_design_names(c: ControllerConfig) -> None:
 
 
 def _sample_period(c: ControllerConfig) -> float:
-    period = _number("controller.sample_period", c.sample_period)
+    period = finite_number("controller.sample_period", c.sample_period)
     if period < 0:
         raise ScenarioError(
             f"controller.sample_period = {period}: must be >= 0 (0: continuous time)"
         )
     return period
-
-
-def nominal_model_scale(theta_hat0_scale: float) -> tuple[float, str]:
-    """The scale of the wrong model of ``idc_nominal`` and ``cbf_qp``, and a note.
-
-    The model is the arm with inertial parameters and damping × theta_hat0_scale
-    (θ̂(0) of the adaptive designs); at scale 0 that model has no mass, so
-    :data:`NOMINAL_FALLBACK_SCALE` is used instead and the note says so.
-    """
-    if theta_hat0_scale > 0:
-        return theta_hat0_scale, ""
-    if theta_hat0_scale == 0:
-        return NOMINAL_FALLBACK_SCALE, (
-            f"theta_hat0_scale = 0 would make a massless model: this design's "
-            f"model has {NOMINAL_FALLBACK_SCALE:g} x the true inertial parameters "
-            "and damping instead"
-        )
-    raise ScenarioError(
-        f"theta_hat0_scale = {theta_hat0_scale}: idc_nominal and cbf_qp need a "
-        "model scale > 0"
-    )
-
-
-def _prepare_baselines(
-    c: ControllerConfig, n: int, gains: ControlGains, theta_hat0_scale: float, vector
-) -> tuple[dict[str, typing.Any], dict[str, str]]:
-    """The gains of every baseline design listed, checked; notes per design."""
-    result: dict[str, typing.Any] = {}
-    notes: dict[str, str] = {}
-    for name, d in c.designs.items():
-        if name not in BASELINES:
-            continue
-        where = f"controller.designs.{name}"
-
-        def gain(key, value, size=n, where=where, **kw):
-            return vector(f"{where}.{key}", value, size, **kw)
-
-        if name == "slotine_li":
-            result[name] = SlotineLiGains(
-                gain("Lambda", d.Lambda), gain("K", d.K), gains.Gamma
-            )
-            continue
-        scale = 1.0
-        if name in ("idc_nominal", "cbf_qp"):
-            scale, notes[name] = nominal_model_scale(theta_hat0_scale)
-        kp, kd = gain("kp", d.kp), gain("kd", d.kd)
-        if name == "cbf_qp":
-            margin = _number(f"{where}.cbf_margin", d.cbf_margin, positive=True)
-            if margin > 1.0:
-                raise ScenarioError(f"{where}.cbf_margin = {margin}: must be <= 1")
-            poles = gain("cbf_poles", d.cbf_poles, 2)
-            result[name] = BarrierFilterGains(
-                kp, kd, (float(poles[0]), float(poles[1])), margin, scale
-            )
-            continue
-        ki = (
-            np.zeros(n)
-            if not d.ki
-            else gain("ki", d.ki, positive=False, nonnegative=True)
-        )
-        result[name] = ComputedTorqueGains(kp, kd, ki, scale)
-    return result, notes
-
-
-def _read_knots_file(t: TrajectoryConfig, folder: str, n: int) -> TrajectoryConfig:
-    """``t`` with its times and knots read from ``t.knots_file``: rows
-    ``t, q_1, …, q_n``, ``#`` starts a comment. Errors name the file's line."""
-    where = f"trajectory.knots_file = '{t.knots_file}'"
-    path = Path(folder) / Path(t.knots_file).expanduser()
-    if t.times or t.knots:
-        raise ScenarioError(
-            f"{where}: give either a knots file or times and knots, not both"
-        )
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        reason = str(error).strip().splitlines()[0]
-        raise ScenarioError(f"{where}: cannot read {path} ({reason})") from None
-    rows, previous = [], -math.inf
-    for number, line in enumerate(text.splitlines(), start=1):
-        cells = line.split("#", 1)[0].strip()
-        if not cells:
-            continue
-        at = f"{where}: line {number} of {path} ('{line.strip()}')"
-        try:
-            row = [float(cell) for cell in cells.split(",")]
-        except ValueError:
-            raise ScenarioError(f"{at}: not comma-separated numbers") from None
-        if len(row) != n + 1:
-            raise ScenarioError(
-                f"{at}: has {len(row)} values; give t and {n} joint positions "
-                f"({n + 1} values)"
-            )
-        if not all(math.isfinite(x) for x in row):
-            raise ScenarioError(f"{at}: every value must be finite")
-        if row[0] <= previous:
-            raise ScenarioError(f"{at}: times must increase (previous {previous:g})")
-        previous = row[0]
-        rows.append(row)
-    if len(rows) < 2:
-        raise ScenarioError(f"{where}: {path} needs two or more rows of knots")
-    return dataclasses.replace(
-        t,
-        knots_file="",
-        times=[row[0] for row in rows],
-        knots=[row[1:] for row in rows],
-    )
-
-
-def _make_trajectory(
-    t: TrajectoryConfig, n: int, vector, duration: float, folder: str = "."
-):
-    if t.kind == "sine_ramp":
-        amplitude = vector("trajectory.amplitude", t.amplitude, n, positive=False)
-        frequency = vector(
-            "trajectory.frequency",
-            t.frequency,
-            1 if len(t.frequency) == 1 else n,
-            positive=False,
-        )
-        _number("trajectory.ramp", t.ramp, positive=True)
-        offset = vector(
-            "trajectory.offset",
-            t.offset,
-            1 if len(t.offset) == 1 else n,
-            positive=False,
-        )
-        return SineRamp(amplitude, frequency, t.ramp, offset)
-    if t.kind == "piecewise_polynomial":
-        if t.knots_file:
-            t = _read_knots_file(t, folder, n)
-        times = vector("trajectory.times", t.times, None, positive=False)
-        if times.size < 2 or np.any(np.diff(times) <= 0):
-            raise ScenarioError(
-                f"trajectory.times = {t.times}: needs two or more increasing times"
-            )
-        knots = np.array(
-            [
-                vector(f"trajectory.knots[{i}]", row, n, positive=False)
-                for i, row in enumerate(t.knots)
-            ]
-        )
-        if len(knots) != times.size:
-            raise ScenarioError(
-                f"trajectory.knots has {len(knots)} rows; trajectory.times has "
-                f"{times.size}"
-            )
-        if duration > times[-1]:
-            raise ScenarioError(
-                f"duration = {duration}: the trajectory's last knot is at "
-                f"{times[-1]:g} s; the run must end by then"
-            )
-        return DrakeTrajectory(cubic_through_knots(times, knots))
-    raise ScenarioError(
-        f"trajectory.kind = '{t.kind}': choose one of {', '.join(TRAJECTORY_KINDS)}"
-    )

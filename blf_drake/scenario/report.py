@@ -1,16 +1,26 @@
 """The JSON report of a run: metrics, the theorem checked on it, notes."""
 
 from blf_drake import limits
-from blf_drake.analysis import baseline_report, design_report, theorem_check
+from blf_drake.analysis import (
+    RunConditions,
+    baseline_report,
+    design_report,
+    theorem_check,
+)
+from blf_drake.barriers import BARRIER_CAP_MARGIN
+from blf_drake.diagram import MakeRegressor
 from blf_drake.scenario.prepared import PreparedScenario
 from blf_drake.simulation import SimulationResult
 
 
 def _report_baseline(prepared: PreparedScenario, result: SimulationResult) -> dict:
     report = baseline_report(result)
+    # The premises listed are the paper theorem's; a baseline's guarantee (if
+    # any) rests on others, so none is stated for it.
+    report["premises"] = None
     notes = (
         prepared.notes.get(result.design, ""),
-        _sampling_note(prepared, False),
+        _sampling_note(prepared),
         _faults_note(prepared, result.V is not None),
         _true_arm_note(prepared, result, result.V is not None),
     )
@@ -18,13 +28,10 @@ def _report_baseline(prepared: PreparedScenario, result: SimulationResult) -> di
     return report
 
 
-def _sampling_note(prepared: PreparedScenario, theorem: bool) -> str:
+def _sampling_note(prepared: PreparedScenario) -> str:
     if prepared.sample_period <= 0:
         return ""
-    note = f"controller sampled every {prepared.sample_period:g} s (zero-order hold)"
-    if theorem:
-        note += ": the theorem is for the continuous-time law and does not cover it"
-    return note
+    return f"controller sampled every {prepared.sample_period:g} s (zero-order hold)"
 
 
 def _faults_note(prepared: PreparedScenario, lyapunov: bool = True) -> str:
@@ -75,12 +82,19 @@ def _true_arm_note(
 def report_design(prepared: PreparedScenario, result: SimulationResult) -> dict:
     """The JSON report of one run: metrics, and the theorem checked on it.
 
-    Where the theorem's conditions did not hold on the run, the message says
-    so plainly: V̇ ≤ 0 and the certified bound are then not guaranteed.
-    A baseline's report has the same keys, with ``certified_e_bound`` and
-    ``gain_condition_holds`` None (no such certificate). Every report has
-    ``peak_tau_over_effort_limit``: max |τ_i| over the model's effort limit
-    of joint i (None where the model gives none).
+    A paper design's report has ``premises`` (each of the theorem's premises
+    as it held on the run, :func:`blf_drake.analysis.premises`),
+    ``theorem_conditions_hold`` (all of them held), ``guarantee_observed``
+    and ``guarantee_detail`` (whether the run kept the promise), and
+    ``barrier_domain_samples`` / ``barrier_domain_first_time`` (where the
+    measured error reached the barrier's cap); the message names each
+    premise that failed: V̇ ≤ 0 and the certified bound are then not
+    guaranteed. A baseline's report has the same contract keys, with
+    ``certified_e_bound`` and ``gain_condition_holds`` None (no such
+    certificate) and ``premises`` None (the premises are the paper
+    theorem's). Every report has ``peak_tau_over_effort_limit``: max |τ_i|
+    over the model's effort limit of joint i (None where the model gives
+    none).
     """
     if result.design in prepared.baselines:
         report = _report_baseline(prepared, result)
@@ -103,9 +117,10 @@ def report_design(prepared: PreparedScenario, result: SimulationResult) -> dict:
 
 
 def _report_gain_design(prepared: PreparedScenario, result: SimulationResult) -> dict:
-    report = design_report(result, prepared.designs[result.design], prepared.gains)
+    design = prepared.designs[result.design]
+    report = design_report(result, design, prepared.gains)
     notes = (
-        _sampling_note(prepared, True),
+        _sampling_note(prepared),
         _faults_note(prepared),
         _true_arm_note(prepared, result),
     )
@@ -114,20 +129,43 @@ def _report_gain_design(prepared: PreparedScenario, result: SimulationResult) ->
         return report
     # χ of the arm simulated: the true parameters in force at each sample.
     segments = [] if prepared.true_arm.nominal else prepared.true_segments()
+    conditions = RunConditions(
+        regressor=MakeRegressor(prepared.plant, prepared.scenario.regressor),
+        regressor_name=prepared.scenario.regressor,
+        faults=prepared.faults,
+        sample_period=prepared.sample_period,
+        accuracy=prepared.integrator.accuracy,
+    )
     check = theorem_check(
-        result, prepared.plant, prepared.trajectory, prepared.gains, segments
+        result,
+        prepared.plant,
+        prepared.trajectory,
+        prepared.gains,
+        segments,
+        design=design,
+        conditions=conditions,
     )
     report.update(check)
-    problems = []
-    if not check["chi_bound_holds"]:
-        problems.append(
-            f"|chi| exceeded rho1 |e| + rho2 |r| (worst ratio "
-            f"{check['worst_chi_ratio']:.3g})"
+    notes = []
+    failed = [
+        f"{name}: {p['detail']}"
+        for name, p in check["premises"].items()
+        if p["holds"] is False
+    ]
+    if failed:
+        notes.append(
+            "theorem conditions not met on this run: "
+            + "; ".join(failed)
+            + ", so V̇ <= 0 and the certified bound are not guaranteed"
         )
-    if check["beta_min"] <= 0.0:
-        problems.append(f"beta fell to {check['beta_min']:.3g} <= 0")
-    if problems:
-        note = "theorem conditions not met on this run: " + "; ".join(problems)
-        note += ", so V̇ <= 0 and the certified bound are not guaranteed"
-        report["message"] = "; ".join(m for m in (report["message"], note) if m)
+    if not check["guarantee_observed"]:
+        notes.append(f"guarantee not observed: {check['guarantee_detail']}")
+    if check["barrier_domain_samples"]:
+        notes.append(
+            f"the measured error reached the barrier's cap "
+            f"(1 − {BARRIER_CAP_MARGIN:g}) Δ at {check['barrier_domain_samples']} "
+            f"of {len(result.t)} samples (first at t = "
+            f"{check['barrier_domain_first_time']:.6g} s): the gain was held there"
+        )
+    report["message"] = "; ".join(m for m in (report["message"], *notes) if m)
     return report

@@ -1,10 +1,12 @@
 """Running one design of a prepared scenario, and completing its analysis."""
 
 import dataclasses
+import math
 
 import numpy as np
 from pydrake.geometry import Meshcat
 
+from blf_drake.config import ScenarioError
 from blf_drake.diagram import (
     ClosedLoop,
 )
@@ -12,6 +14,7 @@ from blf_drake.faults import (
     replay_lyapunov,
     segment_index,
 )
+from blf_drake.scenario.budgets import check_budgets
 from blf_drake.scenario.build import build_loop
 from blf_drake.scenario.prepared import PreparedScenario
 from blf_drake.simulation import Simulate, SimulationResult
@@ -39,22 +42,76 @@ def simulate_design(
     *,
     meshcat: Meshcat | None = None,
 ) -> tuple[ClosedLoop, SimulationResult]:
-    """As :func:`run_design`, returning the closed loop too (to look inside)."""
+    """As :func:`run_design`, returning the closed loop too (to look inside).
+
+    Refuses (ScenarioError) a design the scenario does not have, and a
+    ``duration`` past the scenario's budgets (:func:`check_budgets`).
+    """
     s = prepared.scenario
-    duration = s.duration if duration is None else duration
+    if design not in prepared.design_names:
+        raise ScenarioError(
+            f"design '{design}' is not a design of the scenario (choose from "
+            f"{', '.join(prepared.design_names)})"
+        )
+    if duration is None:
+        duration = s.duration
+    elif isinstance(duration, bool) or not (
+        isinstance(duration, int | float) and math.isfinite(duration) and duration > 0
+    ):
+        raise ScenarioError(f"duration = {duration!r}: must be a number > 0")
+    check_budgets(prepared, duration)
     # The table serves the paper's designs; the baselines have their own laws.
     table = prepared.desired_regressor(duration) if design in prepared.designs else None
-    loop = build_loop(prepared, design, desired_regressor=table, meshcat=meshcat)
-    result = Simulate(
-        loop,
-        duration,
-        prepared.q0,
-        prepared.v0,
-        prepared.integrator,
-        plant_changes=prepared.true_arm.changes(),
+    integrator = prepared.integrator
+    loop = build_loop(
+        prepared,
+        design,
+        desired_regressor=table,
+        meshcat=meshcat,
+        log_period=integrator.log_period,
     )
+    changes = prepared.true_arm.changes()
+    result = Simulate(
+        loop, duration, prepared.q0, prepared.v0, integrator, plant_changes=changes
+    )
+    note = _fixed_step_note(prepared, result, duration, len(changes))
+    result.message = "; ".join(m for m in (result.message, note) if m)
     complete_analysis(prepared, loop, result)
     return loop, result
+
+
+def _fixed_step_note(
+    prepared: PreparedScenario,
+    result: SimulationResult,
+    duration: float,
+    num_changes: int,
+) -> str:
+    """Why a fixed-step run took more steps than duration / step, if it did.
+
+    Drake's simulator ends a step at every event: the log is at a multiple
+    of the step (IntegratorSettings.log_period), but noise and controller
+    samples and changes of the true arm keep their own times.
+    """
+    integrator = prepared.integrator
+    if not integrator.fixed_step or result.status == "failed":
+        return ""
+    h = integrator.max_step_size
+    expected = math.ceil(duration / h - 1e-9)
+    if result.steps <= expected + num_changes + 1:
+        return ""
+    causes = []
+    if prepared.faults.noisy:
+        causes.append(f"a noise sample every {prepared.faults.noise_period:g} s")
+    if prepared.sample_period > 0:
+        causes.append(f"a controller sample every {prepared.sample_period:g} s")
+    if num_changes:
+        causes.append("the changes of the true arm")
+    return (
+        f"the fixed step {h:g} s was cut to {result.steps} steps, not {expected}: "
+        "Drake ends a step at every event ("
+        + (", ".join(causes) or "events of the diagram")
+        + ")"
+    )
 
 
 def complete_analysis(
@@ -88,11 +145,13 @@ def complete_analysis(
         rows = np.flatnonzero(index == k)
         if rows.size == 0:
             continue
+        logged = ("t", "q", "v", "qd", "qd_dot", "tau", "theta_hat", "e", "r", "Ke")
         piece = dataclasses.replace(
             result,
             **{
                 name: getattr(result, name)[rows]
-                for name in ("t", "q", "v", "qd", "qd_dot", "tau", "theta_hat")
+                for name in logged
+                if getattr(result, name) is not None
             },
             **{name: None for name in ("V", "Vdot")},
         )

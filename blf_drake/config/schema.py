@@ -1,37 +1,38 @@
-"""Scenario files: the schema (a contract) and loading.
-
-A scenario is YAML loaded into the dataclasses below with Drake's
-``yaml_load_typed``; unknown keys are errors. Shipped scenarios live in the
-package (``blf_drake/scenarios``) and are found by name (``paper``) or by
-path. :func:`parse_scenario` checks keys and shapes; the values are checked
-against the arm by :func:`blf_drake.scenario.prepare`. Errors are
-:class:`ScenarioError`, naming the field and its value.
-"""
+"""The scenario schema (a contract): the dataclasses a scenario file is
+loaded into with Drake's ``yaml_load_typed``, and the names they use."""
 
 # No `from __future__ import annotations` here: Drake's yaml_load_typed reads
 # dataclass field types, which must stay real types, not strings.
 
 import dataclasses
-import importlib.resources
-import types
-import typing
-from pathlib import Path
 
-import yaml
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_data, yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.parsing import ModelDirective, ModelDirectives
 
 from blf_drake.arms import ArmSource
 from blf_drake.barriers import GAIN_DESIGNS
+from blf_drake.simulation import DEFAULT_MAX_STEPS
 
 REGRESSORS = ("paper", "automatic", "automatic_base")
+
+
 DESIRED_REGRESSORS = ("table", "online")
+
+
 TRAJECTORY_KINDS = ("sine_ramp", "piecewise_polynomial")
+
+
 #: Trajectory keys that take one number for all joints as well as a list.
 SCALAR_OR_LIST = ("frequency", "offset")
+
+
 #: The keys of one Drake ModelDirective (each entry has exactly one), and
 #: their types.
 DIRECTIVE_KEYS = {f.name: f.type for f in ModelDirective.__fields__}
+
+
+#: The default memory budget of one run (``simulator.max_log_megabytes``).
+DEFAULT_MAX_LOG_MEGABYTES = 2000.0
 
 
 class ScenarioError(ValueError):
@@ -95,6 +96,8 @@ DESIGN_KEYS = {
     "slotine_li": ("Lambda", "K"),
     "cbf_qp": ("kp", "kd", "cbf_poles", "cbf_margin"),
 }
+
+
 #: The model scale of ``idc_nominal`` and ``cbf_qp`` where theta_hat0_scale is 0.
 NOMINAL_FALLBACK_SCALE = 0.5
 
@@ -123,7 +126,20 @@ class ControllerConfig:
 
 @dataclasses.dataclass
 class SimulatorSettingsConfig:
-    """Optional; defaults are error-controlled RK3 at accuracy 1e-6."""
+    """Optional; defaults are error-controlled RK3 at accuracy 1e-6.
+
+    ``integrator``: a name of Drake's ``SimulatorConfig.integration_scheme``.
+    With error control, ``accuracy`` must be ≤ 1e-3 × the smallest Δ_i
+    (:data:`blf_drake.scenario.budgets.ACCURACY_PER_DELTA`). A fixed step
+    (``error_control: false``, or a scheme without error control) is
+    ``max_step_size``, and the run is logged at a multiple of it.
+
+    The budgets of one run: ``max_steps`` steps (a run that takes more ends
+    with status ``failed``) and ``max_log_megabytes`` of logs and
+    desired-regressor table. A scenario that would need more (a fixed step,
+    a noise or controller sample period, or a log period too short for its
+    duration; a log too large) is refused before it runs.
+    """
 
     integrator: str = "runge_kutta3"
     accuracy: float = 1e-6
@@ -132,6 +148,8 @@ class SimulatorSettingsConfig:
     #: 'table': Yd precomputed along the desired trajectory (cubic Hermite on
     #: a 1 ms grid, ~1e-12 relative); 'online': Yd computed at every step.
     desired_regressor: str = "table"
+    max_steps: int = DEFAULT_MAX_STEPS
+    max_log_megabytes: float = DEFAULT_MAX_LOG_MEGABYTES
 
 
 @dataclasses.dataclass
@@ -152,7 +170,7 @@ class FaultsConfig:
     string ``model``: the model's effort limits).
     ``noise_q``, ``noise_v``: standard deviations of Gaussian noise on the
     measured q [rad] and v [rad/s], a new sample every ``noise_period`` s,
-    drawn from stream ``noise_seed``.
+    drawn from stream ``noise_seed`` (an integer ≥ 0).
 
     The true arm may differ from the nominal one the controller starts from
     (θ̂(0) = theta_hat0_scale × nominal θ; its analysis uses the true arm):
@@ -181,7 +199,8 @@ class SweepConfig:
 
     ``initial_error``: e_i(0) drawn in ±initial_error · Δ_i (a fraction, in
     [0, 1); default 0.9; 0: the file's initial state). ``theta_hat0_scale``:
-    [low, high] for θ̂(0) = scale θ (empty: the file's). With noise, every
+    [low, high], 0 ≤ low ≤ high, for θ̂(0) = scale θ (empty: the file's).
+    Every field is checked by ``prepare``, used or not. With noise, every
     run draws its own noise stream. ``true_theta_spread``: every moving
     body's mass and rotational inertia, every joint's damping and every
     rotor inertia (of the actuators that have one) are scaled by its own
@@ -243,162 +262,3 @@ class Scenario:
             schema=ModelDirectives, data=state["directives"]
         ).directives
         self.__dict__.update(state)
-
-
-# ---------------------------------------------------------------- loading
-
-
-def shipped_scenarios() -> list[str]:
-    folder = importlib.resources.files("blf_drake.scenarios")
-    return sorted(
-        Path(f.name).stem for f in folder.iterdir() if f.name.endswith(".yaml")
-    )
-
-
-def find_scenario(name_or_path: str) -> Path:
-    candidate = (
-        importlib.resources.files("blf_drake.scenarios") / f"{name_or_path}.yaml"
-    )
-    if candidate.is_file():
-        return Path(str(candidate))
-    path = Path(name_or_path).expanduser()
-    if not path.is_file():
-        raise ScenarioError(
-            f"scenario '{name_or_path}': no such file nor shipped scenario "
-            f"({', '.join(shipped_scenarios())})"
-        )
-    return path
-
-
-def load_scenario(name_or_path: str) -> Scenario:
-    """Loads a shipped scenario by name, or a scenario file by path."""
-    path = find_scenario(name_or_path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise ScenarioError(
-            f"scenario '{name_or_path}': unreadable ({error})"
-        ) from None
-    scenario = parse_scenario(text)
-    scenario.name = path.stem
-    scenario.folder = str(path.parent)
-    return scenario
-
-
-def parse_scenario(text: str) -> Scenario:
-    """Parses scenario YAML text; checks keys and shapes, not values."""
-    try:
-        raw = yaml_load_data(text)
-    except Exception as error:
-        first = str(error).strip().splitlines()[0]
-        raise ScenarioError(f"scenario is not valid YAML: {first}") from None
-    if not isinstance(raw, dict):
-        raise ScenarioError(f"scenario must be a mapping of keys, not {raw!r}")
-    _check_shape(Scenario, raw, "")
-    # One frequency or offset for all joints may be written as a plain number.
-    trajectory = raw.get("trajectory", {})
-    for key in SCALAR_OR_LIST:
-        if isinstance(trajectory.get(key), int | float):
-            trajectory[key] = [trajectory[key]]
-    try:
-        # (Key order is kept: designs run and print in the order written.)
-        return yaml_load_typed(
-            schema=Scenario, data=yaml.safe_dump(raw, sort_keys=False)
-        )
-    except Exception as error:  # a type the shape check let through
-        first = str(error).strip().splitlines()[0]
-        raise ScenarioError(f"scenario: {first}") from None
-
-
-def yaml_fields(schema) -> dict[str, typing.Any]:
-    hints = typing.get_type_hints(schema)
-    return {
-        f.name: hints[f.name]
-        for f in dataclasses.fields(schema)
-        if f.metadata.get("yaml", True)
-    }
-
-
-def _check_shape(schema, raw, path: str) -> None:
-    """Unknown keys, and lists or mappings where numbers belong (and back)."""
-    fields = yaml_fields(schema)
-    for key, value in raw.items():
-        where = f"{path}{key}"
-        if key not in fields:
-            raise ScenarioError(
-                f"unknown key '{where}' (known here: {', '.join(fields)})"
-            )
-        _check_value(fields[key], value, where)
-
-
-def _check_drake_keys(kind, value, where: str) -> None:
-    """Unknown keys in a directive's mapping (Drake's own types check values)."""
-    # A directive's field is typing.Optional[AddModel] and the like.
-    kind = next((k for k in typing.get_args(kind) if hasattr(k, "__fields__")), kind)
-    if not hasattr(kind, "__fields__"):
-        return
-    if not isinstance(value, dict):
-        raise ScenarioError(f"{where} = {value!r}: must be a mapping of keys")
-    known = [f.name for f in kind.__fields__]
-    for key in value:
-        if key not in known:
-            raise ScenarioError(
-                f"unknown key '{where}.{key}' (known here: {', '.join(known)})"
-            )
-
-
-def _check_value(kind, value, where: str) -> None:
-    origin = typing.get_origin(kind)
-    if origin is types.UnionType:
-        errors = []
-        for option in typing.get_args(kind):
-            try:
-                _check_value(option, value, where)
-                return
-            except ScenarioError as error:
-                errors.append(str(error).removeprefix(f"{where} = {value!r}: "))
-        raise ScenarioError(f"{where} = {value!r}: {' or '.join(errors)}")
-    if kind is ModelDirective:
-        if not isinstance(value, dict) or len(value) != 1:
-            raise ScenarioError(
-                f"{where} = {value!r}: must be one directive, a mapping with one of "
-                f"the keys {', '.join(DIRECTIVE_KEYS)}"
-            )
-        (key,) = value
-        if key not in DIRECTIVE_KEYS:
-            raise ScenarioError(
-                f"{where}: unknown directive '{key}' (known: "
-                f"{', '.join(DIRECTIVE_KEYS)})"
-            )
-        _check_drake_keys(DIRECTIVE_KEYS[key], value[key], f"{where}.{key}")
-    elif dataclasses.is_dataclass(kind):
-        if not isinstance(value, dict):
-            raise ScenarioError(f"{where} = {value!r}: must be a mapping of keys")
-        _check_shape(kind, value, where + ".")
-    elif origin is dict:
-        if not isinstance(value, dict):
-            raise ScenarioError(f"{where} = {value!r}: must be a mapping")
-        item_kind = typing.get_args(kind)[1]
-        for key, item in value.items():
-            _check_value(item_kind, item, f"{where}.{key}")
-    elif origin is list:
-        item_kind = typing.get_args(kind)[0]
-        if where.endswith(SCALAR_OR_LIST) and isinstance(value, int | float):
-            return
-        if not isinstance(value, list):
-            raise ScenarioError(f"{where} = {value!r}: must be a list")
-        for i, item in enumerate(value):
-            _check_value(item_kind, item, f"{where}[{i}]")
-    elif kind is float:
-        if isinstance(value, bool) or not isinstance(value, int | float | str):
-            raise ScenarioError(f"{where} = {value!r}: must be a number")
-        if isinstance(value, str):  # YAML 1.1 reads 1e-4 (no dot) as a string
-            try:
-                float(value)
-            except ValueError:
-                raise ScenarioError(f"{where} = {value!r}: must be a number") from None
-    elif kind is bool:
-        if not isinstance(value, bool):
-            raise ScenarioError(f"{where} = {value!r}: must be true or false")
-    elif kind is str and not isinstance(value, str):
-        raise ScenarioError(f"{where} = {value!r}: must be a string")
