@@ -3,8 +3,9 @@ PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+LAB_STAMP := $(VENV)/.installed-notebooks
 
-.PHONY: demo test lint notebooks bench clean venv
+.PHONY: demo test lint notebooks lab bench clean venv
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +23,15 @@ lint: $(STAMP)
 
 notebooks: $(STAMP)
 	$(BIN)/python -m blf_drake.notebook_runner --output-dir results/notebooks notebooks/*.ipynb
+
+# JupyterLab (the `notebooks` extra) in the same .venv, on the notebooks.
+$(LAB_STAMP): $(STAMP)
+	$(BIN)/pip install --quiet -e '.[test,notebooks]'
+	touch $(LAB_STAMP)
+
+# Jupyter refuses to run as root unless told to (as in a container).
+lab: $(LAB_STAMP)
+	$(BIN)/jupyter lab notebooks/ $(if $(filter 0,$(shell id -u)),--allow-root)
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest -q

@@ -2,7 +2,7 @@
 
 Runs every design of a scenario, prints the comparison table and writes the
 JSON report (keys in :data:`blf_drake.analysis.REPORT_KEYS`, a contract) and
-figures. Bad input prints one line to stderr and exits with status 2.
+figures.
 
 ``python -m blf_drake max-period SCENARIO [--designs ...] [--json OUT]``
 finds, per design, the largest controller sample period at which the error
@@ -12,6 +12,11 @@ bound still holds (:func:`blf_drake.sweep.largest_sample_period`).
 runs a seeded Monte Carlo sweep (:func:`blf_drake.sweep.run_sweep`): one JSON
 line per run in OUT as runs finish (rerun to resume), then a summary per
 design.
+
+The exit status is a contract (:data:`EXIT_STATUS`): 0 when every barrier
+design ended ``ok``, 1 when one did not (or a simulation failed), 2 for bad
+input, which prints one line to stderr before anything is simulated; output
+paths are checked then too.
 """
 
 from __future__ import annotations
@@ -19,19 +24,51 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import sys
+import textwrap
+from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from blf_drake.scenario import (
+    PreparedScenario,
     ScenarioError,
     load_scenario,
     prepare,
     report_design,
     run_design,
+    shipped_scenarios,
+)
+from blf_drake.tables import (
+    format_period_table,
+    format_sweep_table,
+    format_table,
 )
 
-EXIT_BAD_INPUT = 2
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+PROG = "python -m blf_drake"
+
+#: What the exit status says, as ``--help`` and the README print it.
+EXIT_STATUS = """\
+exit status:
+  0  every barrier design (log, tan) ended ok; a const or baseline run that
+     left its bound is a result, not a failure
+  1  a barrier design did not end ok (barrier_crossed, failed), or a
+     simulation failed (max-period: in the run without sampling, T = 0;
+     sweep: in any run)
+  2  bad input (arguments, scenario, output paths): one line on stderr,
+     nothing simulated
+
+statuses of a run: ok; constraint_violated (a design without a barrier left
+|e_i| < Δ_i and ran on); barrier_crossed (a barrier design reached Δ_i and
+was stopped); failed (the simulation could not go on); max-period
+--criterion lyapunov adds lyapunov_violated (the bound held, the Lyapunov
+decrease did not)."""
+
+
+def _wrap(text: str) -> str:
+    return textwrap.fill(text, width=79)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -39,39 +76,93 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
+class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the epilog's lines; adds the default to every option that has one
+    (an option whose default is None says in its help what it does then)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if (
+            action.option_strings
+            # 'is': a default of 0 is shown (0 == False)
+            and not any(action.default is x for x in (None, False, argparse.SUPPRESS))
+            and "%(default)" not in text
+        ):
+            text += " (default: %(default)s)"
+        return text
+
+
 def _arguments(argv) -> argparse.Namespace:
+    scenarios = ", ".join(shipped_scenarios())
+    scenario_help = f"a shipped scenario ({scenarios}) or the path of a scenario file"
+    common = dict(formatter_class=_HelpFormatter, epilog=EXIT_STATUS)
     parser = _Parser(
-        prog="python -m blf_drake", description="Run the scenarios of blf_drake."
+        prog=PROG,
+        description=f"Run the scenarios of blf_drake. Shipped scenarios: {scenarios}.",
+        **common,
     )
     commands = parser.add_subparsers(
         dest="command", required=True, parser_class=_Parser
     )
-    run = commands.add_parser("run", help="simulate every design of a scenario")
-    run.add_argument("scenario", help="a shipped scenario name (e.g. paper) or a path")
-    run.add_argument("--json", type=Path, help="write the report as JSON here")
-    run.add_argument("--plots", type=Path, help="write figures (PNG) in this folder")
+    run = commands.add_parser(
+        "run",
+        help="simulate every design of a scenario",
+        description=_wrap(
+            "Simulate every design of a scenario; print the comparison table, "
+            "write the report, figures and animation."
+        ),
+        **common,
+    )
+    run.add_argument("scenario", help=scenario_help)
+    run.add_argument(
+        "--json", type=Path, metavar="OUT.json", help="write the report as JSON here"
+    )
+    run.add_argument(
+        "--plots", type=Path, metavar="DIR", help="write figures (PNG) in this folder"
+    )
     run.add_argument(
         "--html",
         type=Path,
-        help="record one design's run with Meshcat into this self-contained HTML file",
+        metavar="OUT.html",
+        help="record one design's run with Meshcat into this self-contained HTML "
+        "file (the run the table reports, recorded as it is simulated)",
     )
     run.add_argument(
         "--html-design",
+        metavar="DESIGN",
         help="the design --html records (default: tan if the scenario has it, "
         "else the first)",
     )
     run.add_argument(
-        "--duration", type=float, help="simulate this long instead (seconds)"
+        "--duration",
+        type=float,
+        metavar="S",
+        help="simulate this long [s] (default: the scenario's duration)",
     )
     period = commands.add_parser(
         "max-period",
         help="largest controller sample period at which each design keeps the bound",
+        description=_wrap(
+            "Per design, the largest controller sample period T at which the "
+            "criterion still holds over the run. T = 0 is the continuous-time "
+            "law (no sampling), run first: a design that fails there has no period."
+        ),
+        **common,
     )
-    period.add_argument("scenario", help="a shipped scenario name or a path")
+    period.add_argument("scenario", help=scenario_help)
     period.add_argument(
-        "--designs", nargs="+", help="only these designs (default: all)"
+        "--designs",
+        nargs="+",
+        metavar="DESIGN",
+        help="only these designs (default: all; with --criterion lyapunov, those "
+        "with a Lyapunov function)",
     )
-    period.add_argument("--duration", type=float, help="simulate this long instead")
+    period.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="simulate this long [s] (default: the scenario's duration)",
+    )
     period.add_argument(
         "--start", type=float, default=1e-3, help="first period tried [s]"
     )
@@ -88,90 +179,128 @@ def _arguments(argv) -> argparse.Namespace:
         "--criterion",
         choices=("bound", "lyapunov"),
         default="bound",
-        help="what must hold: the error bound, or also the Lyapunov decrease",
+        help="what must hold: the error bound, or also the Lyapunov decrease "
+        "(a run where only that fails is lyapunov_violated)",
     )
-    period.add_argument("--json", type=Path, help="write the results as JSON here")
-    sweep = commands.add_parser("sweep", help="seeded Monte Carlo runs of a scenario")
-    sweep.add_argument("scenario", help="a shipped scenario name or a path")
+    period.add_argument(
+        "--json", type=Path, metavar="OUT.json", help="write the results as JSON here"
+    )
+    sweep = commands.add_parser(
+        "sweep",
+        help="seeded Monte Carlo runs of a scenario",
+        description=_wrap(
+            "Seeded Monte Carlo runs of a scenario (its sweep: section says what "
+            "is drawn), then a summary per design."
+        ),
+        **common,
+    )
+    sweep.add_argument("scenario", help=scenario_help)
     sweep.add_argument("--runs", type=int, required=True, help="number of runs")
     sweep.add_argument(
         "--workers", type=int, default=1, help="processes (1: run here, in order)"
     )
     sweep.add_argument(
-        "--json", type=Path, help="JSON lines, one per run, appended as runs finish"
+        "--json",
+        type=Path,
+        metavar="OUT.jsonl",
+        help="JSON lines, one per run, appended as runs finish (rerun to resume)",
     )
     sweep.add_argument("--seed", type=int, default=0, help="seed of the draws")
-    sweep.add_argument("--duration", type=float, help="simulate this long instead")
-    sweep.add_argument("--designs", nargs="+", help="only these designs (default: all)")
+    sweep.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="simulate this long [s] (default: the scenario's duration)",
+    )
+    sweep.add_argument(
+        "--designs",
+        nargs="+",
+        metavar="DESIGN",
+        help="only these designs (default: all)",
+    )
     return parser.parse_args(argv)
 
 
-def _vector(values, digits: int = 3) -> str:
-    return " ".join(f"{x:.{digits}f}" for x in values)
+# ------------------------------------------------------------ output paths
 
 
-def _scalar(value) -> str:
-    return "-" if value is None else f"{value:.4g}"
+def check_output_path(path: Path | None, option: str, folder: bool = False) -> None:
+    """Refuses, before anything runs, an output path that cannot be written.
+
+    ``folder``: the path is a folder to write files in (else a file). It must
+    not be an existing entry of the other kind, nor lie under a file, and
+    the folder it is (or the nearest existing one above it) must be
+    writable. Raises ScenarioError naming the option and the path.
+    """
+    if path is None:
+        return
+    where = f"{option} {path}"
+    if path.exists():
+        if folder and not path.is_dir():
+            raise ScenarioError(f"{where}: is a file, not a folder")
+        if not folder and path.is_dir():
+            raise ScenarioError(f"{where}: is a folder, not a file")
+        if not os.access(path, os.W_OK | (os.X_OK if folder else 0)):
+            raise ScenarioError(f"{where}: not writable")
+        return
+    for above in path.parents:
+        if not above.exists():
+            continue
+        if not above.is_dir():
+            raise ScenarioError(f"{where}: {above} is a file, not a folder")
+        if not os.access(above, os.W_OK | os.X_OK):
+            raise ScenarioError(f"{where}: cannot create it in {above} (not writable)")
+        return
 
 
-def _effort_cell(report: dict) -> str:
-    """The worst peak |τ_i| / effort limit_i, flagged past 1 ('-': no limits)."""
-    ratios = [
-        (x, i) for i, x in enumerate(report.get("peak_tau_over_effort_limit") or [])
-        if x is not None
-    ]
-    if not ratios:
-        return "-"
-    worst, joint = max(ratios)
-    flag = f" EXCEEDS (joint {joint + 1})" if worst > 1.0 else ""
-    return f"{worst:.2f}{flag}"
+def _check_outputs(args: argparse.Namespace) -> None:
+    check_output_path(args.json, "--json")
+    check_output_path(getattr(args, "plots", None), "--plots", folder=True)
+    html = getattr(args, "html", None)
+    check_output_path(html, "--html")
+    if (
+        html is not None
+        and args.json is not None
+        and html.absolute() == args.json.absolute()
+    ):
+        raise ScenarioError(f"--json and --html both name {html}")
+    if getattr(args, "html_design", None) and html is None:
+        raise ScenarioError("--html-design: give --html too (the file to record to)")
 
 
-def format_table(reports: dict[str, dict]) -> str:
-    """The comparison table: one row per design, one column per metric."""
-    columns = [
-        ("design", lambda name, r: name),
-        ("max |e_i|/Δ_i", lambda name, r: _vector(r["max_abs_e_over_delta"])),
-        ("violated", lambda name, r: "yes" if r["violated"] else "no"),
-        ("RMS e_i [rad]", lambda name, r: _vector(r["rms_e"], 4)),
-        ("peak |τ_i| [N·m]", lambda name, r: _vector(r["max_abs_tau"], 2)),
-        ("peak τ/limit", lambda name, r: _effort_cell(r)),
-        ("V(0)", lambda name, r: _scalar(r["V_initial"])),
-        ("V(T)", lambda name, r: _scalar(r["V_final"])),
-        ("max V̇", lambda name, r: _scalar(r["max_Vdot"])),
-        (
-            "certified |e_i| ≤ [rad]",
-            lambda name, r: (
-                "none"
-                if r["certified_e_bound"] is None
-                else _vector(r["certified_e_bound"], 4)
-            ),
-        ),
-        (
-            "χ bound",
-            lambda name, r: (
-                "-"
-                if "chi_bound_holds" not in r
-                else ("holds" if r["chi_bound_holds"] else "FAILS")
-                + f" ({r['worst_chi_ratio']:.2f})"
-            ),
-        ),
-        ("wall [s]", lambda name, r: f"{r['wall_time_s']:.1f}"),
-        ("status", lambda name, r: r["status"]),
-    ]
-    cells = [[title for title, _ in columns]] + [
-        [cell(name, rep) for _, cell in columns] for name, rep in reports.items()
-    ]
-    return _format_rows(cells)
+# ------------------------------------------------------------- exit status
+
+
+def barrier_designs(prepared: PreparedScenario) -> list[str]:
+    """The designs whose gain keeps |e_i| < Δ_i (log, tan): the exit status's."""
+    return [name for name, d in prepared.designs.items() if d.constrains_error]
+
+
+def exit_status(prepared: PreparedScenario, statuses: Iterable[tuple[str, str]]) -> int:
+    """:data:`EXIT_FAILED` if a barrier design ended other than ``ok`` or any
+    (design, status) is ``failed``; else :data:`EXIT_OK`."""
+    barriers = set(barrier_designs(prepared))
+    for design, status in statuses:
+        if status == "failed" or (design in barriers and status != "ok"):
+            return EXIT_FAILED
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------- run
 
 
 def run(args: argparse.Namespace) -> int:
     scenario, prepared = _load(args)
-    if args.html_design and args.html_design not in prepared.design_names:
-        raise ScenarioError(
-            f"--html-design = '{args.html_design}': not a design of the scenario "
-            f"({', '.join(prepared.design_names)})"
+    record = None
+    if args.html is not None:
+        record = args.html_design or (
+            "tan" if "tan" in prepared.design_names else prepared.design_names[0]
         )
+        if record not in prepared.design_names:
+            raise ScenarioError(
+                f"--html-design = '{record}': not a design of the scenario "
+                f"({', '.join(prepared.design_names)})"
+            )
     print(
         f"scenario {scenario.name}: arm {scenario.arm_source().describe()}, regressor "
         f"{scenario.regressor} ({len(prepared.gains.Gamma)} parameters), "
@@ -184,15 +313,24 @@ def run(args: argparse.Namespace) -> int:
             f"{rho.margin:g}, |r| <= {rho.r_max:g}, worst sampled ratio "
             f"{rho.worst_ratio:.3g})"
         )
-    reports, results = {}, {}
+    reports, results, recording = {}, {}, None
     for name in prepared.design_names:
-        result = run_design(prepared, name)
+        if name == record:
+            from blf_drake.animation import record_run  # Meshcat only when asked
+
+            # The table's run of this design is the one recorded.
+            recording = record_run(prepared, name)
+            result = recording.result
+        else:
+            result = run_design(prepared, name)
         results[name] = result
         reports[name] = report_design(prepared, result)
         print(
-            f"  {name}: {result.status} in {result.wall_time_s:.1f} s", file=sys.stderr
+            f"  {name}: {result.status} in {result.wall_time_s:.1f} s"
+            + (" (recorded)" if name == record else ""),
+            file=sys.stderr,
         )
-    print(format_table(reports))
+    print(format_table(reports, prepared))
     for name, rep in reports.items():
         if rep["message"]:
             print(f"{name}: {rep['message']}")
@@ -206,14 +344,9 @@ def run(args: argparse.Namespace) -> int:
 
         for path in plots.write_scenario_figures(prepared, results, args.plots):
             print(f"wrote {path}")
-    if args.html:
-        from blf_drake.animation import record_html
-
-        design = args.html_design or (
-            "tan" if "tan" in prepared.design_names else prepared.design_names[0]
-        )
-        print(f"wrote {record_html(prepared, design, args.html)} ({design})")
-    return 0
+    if recording is not None:
+        print(f"wrote {recording.save(args.html)} ({record})")
+    return exit_status(prepared, ((n, r.status) for n, r in results.items()))
 
 
 def _load(args: argparse.Namespace):
@@ -225,6 +358,17 @@ def _load(args: argparse.Namespace):
     return scenario, prepare(scenario)
 
 
+# -------------------------------------------------------------- max-period
+
+
+def _period_label(period: float) -> str:
+    return (
+        "T = 0 (continuous time, no sampling)"
+        if period == 0
+        else f"T = {period * 1e3:.4g} ms"
+    )
+
+
 def _search_period(scenario, design: str, args: argparse.Namespace):
     """One design's search; takes the Scenario (picklable, unlike a plant)."""
     from blf_drake.sweep import largest_sample_period
@@ -232,7 +376,7 @@ def _search_period(scenario, design: str, args: argparse.Namespace):
     prepared = prepare(scenario)
 
     def progress(name, period, status):
-        print(f"  {name}: T = {period * 1e3:.4g} ms -> {status}", file=sys.stderr)
+        print(f"  {name}: {_period_label(period)} -> {status}", file=sys.stderr)
 
     return largest_sample_period(
         prepared,
@@ -263,6 +407,8 @@ def max_period(args: argparse.Namespace) -> int:
             f"--start = {args.start}, --limit = {args.limit}, --rel-tol = "
             f"{args.rel_tol}: need 0 < start <= limit and rel-tol > 0"
         )
+    if args.workers < 1:
+        raise ScenarioError(f"--workers = {args.workers}: must be >= 1")
     print(
         f"scenario {scenario.name}: {scenario.duration:g} s; largest sample period "
         f"at which |e_i| < Δ_i holds"
@@ -271,8 +417,9 @@ def max_period(args: argparse.Namespace) -> int:
             if args.criterion == "lyapunov"
             else ""
         )
-        + f" (scan from {args.start * 1e3:g} ms, doubling "
-        f"up to {args.limit * 1e3:g} ms, then bisection to {args.rel_tol:.0%})"
+        + ". T = 0 is the continuous-time law (no sampling), run first; then a "
+        f"scan from {args.start * 1e3:g} ms, doubling up to {args.limit * 1e3:g} ms, "
+        f"and bisection to {args.rel_tol:.0%}"
     )
     if args.workers > 1:
         with ProcessPoolExecutor(args.workers) as pool:
@@ -295,44 +442,17 @@ def max_period(args: argparse.Namespace) -> int:
                 indent=2,
             )
         )
-    return 0
+    # The statuses without sampling: what the continuous-time law did.
+    return exit_status(prepared, ((s.design, s.trials[0][1]) for s in searches))
 
 
-def format_period_table(searches) -> str:
-    """One row per design: continuous time, then the bracket of periods."""
-
-    def ms(value):
-        return "-" if value is None else f"{value * 1e3:.4g}"
-
-    rows = [["design", "continuous", "holds at T [ms]", "fails at T [ms]", "runs"]]
-    for s in searches:
-        rows.append(
-            [
-                s.design,
-                "holds" if s.holds_continuous else "violated",
-                ms(s.largest_holding),
-                ms(s.smallest_failing)
-                if s.holds_continuous
-                else "(violated without sampling)",
-                str(len(s.trials)),
-            ]
-        )
-    return _format_rows(rows)
-
-
-def _format_rows(cells: list[list[str]]) -> str:
-    widths = [max(len(row[i]) for row in cells) for i in range(len(cells[0]))]
-    lines = [
-        "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)) for row in cells
-    ]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(line.rstrip() for line in lines)
+# ------------------------------------------------------------------- sweep
 
 
 def sweep(args: argparse.Namespace) -> int:
     from blf_drake.sweep import run_sweep, summarize
 
-    scenario, _ = _load(args)
+    scenario, prepared = _load(args)
     if args.workers < 1:
         raise ScenarioError(f"--workers = {args.workers}: must be >= 1")
 
@@ -354,8 +474,14 @@ def sweep(args: argparse.Namespace) -> int:
     print(format_sweep_table(summarize(records, designs)))
     for record in records:
         if "error" in record:
-            print(f"run {record['run']} {record['design']}: {record['error']}")
-    return 0
+            print(f"run {record['run']} {record['design']}: failed: {record['error']}")
+    return exit_status(prepared, ((r["design"], record_status(r)) for r in records))
+
+
+def record_status(record: dict) -> str:
+    """A sweep record's run status; ``failed`` for a run that could not be set
+    up or simulated (its reason is the record's ``error``)."""
+    return record["report"]["status"] if "report" in record else "failed"
 
 
 class _SweepProgress:
@@ -369,8 +495,8 @@ class _SweepProgress:
 
     def __call__(self, record: dict) -> None:
         self._done += 1
-        outcome = record["report"]["status"] if "report" in record else "error"
-        self._failed += outcome in ("error", "failed")
+        outcome = record_status(record)
+        self._failed += outcome == "failed"
         if not self._bar:
             print(
                 f"  run {record['run']} {record['design']}: {outcome}", file=sys.stderr
@@ -391,35 +517,19 @@ class _SweepProgress:
             print(file=sys.stderr)
 
 
-def format_sweep_table(summaries) -> str:
-    """One row per design: runs, failures, violation rate, worst |e|/Δ, V̇ ≤ 0."""
-
-    def share(value):
-        return "-" if value is None else f"{value:.0%}"
-
-    rows = [["design", "runs", "failed", "violated", "worst max |e_i|/Δ_i", "V̇ ≤ 0"]]
-    for s in summaries:
-        rows.append(
-            [
-                s.design,
-                str(s.runs),
-                str(s.failures),
-                share(s.violation_rate),
-                _scalar(s.worst_max_abs_e_over_delta),
-                share(s.vdot_nonpositive_fraction),
-            ]
-        )
-    return _format_rows(rows)
-
-
 def main(argv=None) -> int:
+    """Runs the command line; returns the exit status (see :data:`EXIT_STATUS`)."""
     args = _arguments(argv)
     try:
+        _check_outputs(args)
         if args.command == "max-period":
             return max_period(args)
         if args.command == "sweep":
             return sweep(args)
         return run(args)
     except ScenarioError as error:
-        print(f"python -m blf_drake: error: {error}", file=sys.stderr)
+        print(f"{PROG}: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as error:  # an output that became unwritable during the run
+        print(f"{PROG}: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -7,18 +7,27 @@ pyplot, so it works headless (``savefig`` renders with Agg) and shows inline
 in a notebook. A run that stopped early just has shorter arrays; a run logged
 without analysis ports (``e``, ``r``, ``Ke``, ``V``, ``Vdot`` None) gets its
 tracking error from qd − q, and has no Lyapunov figure.
+
+Axes are in the joints' own units (rad and N·m; m and N on a prismatic
+joint: pass ``joint_units`` from :func:`blf_drake.limits.joint_units`), and
+every θ entry is titled with what it is and its unit
+(:func:`parameter_description`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+import re
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
+from blf_drake import limits
 from blf_drake.analysis import lyapunov_rate_bound, tracking_error_of
 from blf_drake.barriers import GainDesign
 from blf_drake.control_law import ControlGains
@@ -30,6 +39,43 @@ from blf_drake.simulation import SimulationResult
 DESIGN_COLORS = {"log": "tab:blue", "tan": "tab:green", "const": "tab:red"}
 DPI = 120
 _LYAPUNOV_SIGNALS = ("e", "r", "Ke", "V", "Vdot")
+#: (position, force) unit of a joint unless told otherwise: a revolute one.
+REVOLUTE_UNITS = ("rad", "N·m")
+
+#: θ of the paper's two-link regressor (TwoLinkPaperRegressor):
+#: M(q) = [[p1 + 2 p3 cos q2, p2 + p3 cos q2], [p2 + p3 cos q2, p2]],
+#: Fd = diag(fd1, fd2). Name: (what it is, unit).
+PAPER_PARAMETERS = {
+    "p1": ("= m1 lc1² + m2 (l1² + lc2²) + I1 + I2", "kg·m²"),
+    "p2": ("= m2 lc2² + I2", "kg·m²"),
+    "p3": ("= m2 l1 lc2", "kg·m²"),
+    "fd1": ("viscous friction of joint 1", "N·m·s/rad"),
+    "fd2": ("viscous friction of joint 2", "N·m·s/rad"),
+}
+_PAPER_NOTE = (
+    "m_i: mass of link i, I_i: its inertia about its centre of mass (axis z), "
+    "lc_i: joint i to that centre, l1: joint 1 to joint 2; p1 also holds "
+    "joint 1's reflected rotor inertia, if any"
+)
+#: Units of the exact regressor's parameters by kind (revolute, prismatic):
+#: per body m, m c (first moments) and the inertia about the body origin;
+#: per joint its damping and its actuators' reflected inertia.
+_KIND_UNITS = {
+    "m": ("kg", "kg"),
+    **{f"mc{axis}": ("kg·m", "kg·m") for axis in "xyz"},
+    **{f"I{axes}": ("kg·m²", "kg·m²") for axes in ("xx", "yy", "zz", "xy", "xz", "yz")},
+    "damping": ("N·m·s/rad", "N·s/m"),
+    "reflected_inertia": ("kg·m²", "kg"),
+}
+_FULL_NOTE = (
+    "per link (about its frame's origin): m, m c (first moments), I; per joint: "
+    "viscous damping and reflected rotor inertia"
+)
+_BASE_NOTE = (
+    "base parameters: each a combination θ_I + Σ β θ_D of the full ones, in the "
+    "unit of its first term (the β carry the lengths); the regressor's "
+    "parameter_names give each in full"
+)
 
 
 def _color(name: str, index: int) -> str:
@@ -62,9 +108,19 @@ def _joint_axes(fig: Figure, n: int) -> list:
     return _axes_grid(fig, n, 1 if n <= 4 else math.ceil(math.sqrt(n)))
 
 
+def _units(joint_units: Sequence[tuple[str, str]] | None, n: int) -> list:
+    return list(joint_units) if joint_units is not None else [REVOLUTE_UNITS] * n
+
+
 def _per_joint_figure(
-    results: Mapping[str, SimulationResult], signal, ylabel: str, title: str
+    results: Mapping[str, SimulationResult],
+    signal,
+    ylabel: str,
+    title: str,
+    units: Sequence[str],
 ) -> tuple[Figure, list]:
+    """One axes per joint; ``ylabel`` is formatted with the joint's ``i``
+    (from 1) and ``unit``."""
     n = next(iter(results.values())).q.shape[1]
     fig = Figure(figsize=(8.0, 1.4 + 2.6 * min(n, 4)), layout="constrained")
     axes = _joint_axes(fig, n)
@@ -83,7 +139,7 @@ def _per_joint_figure(
             if result.status == "barrier_crossed":
                 ax.scatter(result.t[-1], y[-1, i], marker="x", color="k", zorder=3)
     for i, ax in enumerate(axes):
-        ax.set_ylabel(ylabel.format(i=i + 1))
+        ax.set_ylabel(ylabel.format(i=i + 1, unit=units[i]))
         ax.grid(alpha=0.3)
     fig.suptitle(title)
     return fig, axes
@@ -104,11 +160,20 @@ def _figure_legend(fig: Figure, ax, ncols: int | None = None) -> None:
     )
 
 
+#: Extra room made above (or below) the data for a zoom inset, as a fraction
+#: of the data's range, and where the inset sits (axes fractions).
+_INSET_ROOM = 0.6
+_INSET_SIZE = (0.3, 0.26)
+
+
 def _zoom_on_peak(ax, bound: float) -> None:
     """Insets a zoom on the largest excursion of e_i toward ±Δ_i.
 
     Over a whole run the designs' curves lie on top of each other; they part
-    only where |e_i| nears Δ_i, which is where the barrier acts.
+    only where |e_i| nears Δ_i, which is where the barrier acts. The inset
+    sits in room made beside the data on the side of the peak; its time
+    ticks are labelled on its far side (above an inset over the data), clear
+    of the ±Δ line and of the lines joining it to the zoomed box.
     """
     lines = [line for line in ax.get_lines() if line.get_linestyle() == "-"]
     peaks = [np.abs(line.get_ydata()).max(initial=0.0) for line in lines]
@@ -128,24 +193,29 @@ def _zoom_on_peak(ax, bound: float) -> None:
     top = max(peaks[int(np.argmax(peaks))], bound)
     window = sign * np.array([0.8 * bound, top + 0.15 * (top - 0.8 * bound)])
 
-    # Room for the inset on the side of the peak, where the data leave space.
     y0, y1 = ax.get_ylim()
-    headroom = 0.45 * (y1 - y0)
-    ax.set_ylim((y0, y1 + headroom) if sign > 0 else (y0 - headroom, y1))
+    room = _INSET_ROOM * (y1 - y0)
+    ax.set_ylim((y0, y1 + room) if sign > 0 else (y0 - room, y1))
     (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
-    box_y = 0.71 if sign > 0 else 0.07
+    width, height = _INSET_SIZE
+    data_share = 1.0 / (1.0 + _INSET_ROOM)  # of the axes' height
+    # Above the data with its labels on top, or below it with them beneath.
+    box_y = data_share + 0.01 if sign > 0 else 1.0 - data_share - 0.01 - height
 
     def covered(box_x: float) -> int:
         count = 0
         for other in lines:
             u = (np.asarray(other.get_xdata()) - x0) / (x1 - x0)
             v = (np.asarray(other.get_ydata()) - y0) / (y1 - y0)
-            inside = (u > box_x) & (u < box_x + 0.3) & (v > box_y) & (v < box_y + 0.26)
+            inside = (u > box_x) & (u < box_x + width)
+            inside &= (v > box_y) & (v < box_y + height)
             count += int(inside.sum())
         return count
 
-    box_x = min((0.67, 0.35, 0.03), key=covered)
-    inset = ax.inset_axes([box_x, box_y, 0.3, 0.26])
+    # Where its tick labels stay inside the axes: clear of the axes' own
+    # y labels on the left, of the figure's edge on the right.
+    box_x = min((0.62, 0.36, 0.1), key=covered)
+    inset = ax.inset_axes([box_x, box_y, width, height])
     for other in lines:
         inset.plot(
             other.get_xdata(), other.get_ydata(), color=other.get_color(), lw=1.0
@@ -153,20 +223,30 @@ def _zoom_on_peak(ax, bound: float) -> None:
     inset.axhline(sign * bound, color="k", ls="--", lw=0.9)
     inset.set_xlim(t[lo] - pad, t[hi] + pad)
     inset.set_ylim(sorted(window))
+    if sign > 0:
+        inset.xaxis.tick_top()
     inset.tick_params(labelsize="x-small")
-    inset.locator_params(nbins=4)
+    inset.xaxis.set_major_locator(MaxNLocator(nbins=3))
+    # No label at the inset's corners, where the joining lines arrive.
+    inset.yaxis.set_major_locator(MaxNLocator(nbins=3, prune="both"))
     ax.indicate_inset_zoom(inset, edgecolor="0.4")
 
 
 def plot_tracking_errors(
-    results: Mapping[str, SimulationResult], Delta: np.ndarray, title: str
+    results: Mapping[str, SimulationResult],
+    Delta: np.ndarray,
+    title: str,
+    joint_units: Sequence[tuple[str, str]] | None = None,
 ) -> Figure:
     """e_i(t) of every design, one axes per joint, with the bounds ±Δ_i.
 
     Where some |e_i| comes within 10 % of Δ_i an inset zooms on it.
+    ``joint_units``: (position, force) units per joint (default rad, N·m).
     """
+    n = len(np.atleast_1d(Delta))
+    units = [u[0] for u in _units(joint_units, n)]
     fig, axes = _per_joint_figure(
-        results, _tracking_error, "e_{i} [rad]", f"{title}: tracking errors"
+        results, _tracking_error, "e_{i} [{unit}]", f"{title}: tracking errors", units
     )
     for ax, bound in zip(axes, np.asarray(Delta, dtype=float), strict=True):
         for sign in (1.0, -1.0):
@@ -182,13 +262,67 @@ def plot_tracking_errors(
     return fig
 
 
-def plot_torques(results: Mapping[str, SimulationResult], title: str) -> Figure:
-    """τ_i(t) of every design, one axes per joint."""
+def plot_torques(
+    results: Mapping[str, SimulationResult],
+    title: str,
+    joint_units: Sequence[tuple[str, str]] | None = None,
+) -> Figure:
+    """τ_i(t) of every design, one axes per joint (a force on a prismatic one)."""
+    n = next(iter(results.values())).q.shape[1]
+    units = [u[1] for u in _units(joint_units, n)]
     fig, axes = _per_joint_figure(
-        results, lambda r: r.tau, "τ_{i} [N·m]", f"{title}: control torques"
+        results, lambda r: r.tau, "τ_{i} [{unit}]", f"{title}: control torques", units
     )
     _figure_legend(fig, axes[0])
     return fig
+
+
+def parameter_description(
+    name: str, prismatic_joints: Collection[str] = ()
+) -> tuple[str, str, str]:
+    """(short name, what it is, unit) of a θ entry named as a regressor names it.
+
+    The paper's p1, p2, p3, fd1, fd2 (:data:`PAPER_PARAMETERS`); an exact
+    regressor's ``body.m``, ``body.mcx``, ``body.Ixx``, ``joint.damping``,
+    ``joint.reflected_inertia`` (the latter two per unit of a prismatic
+    joint if named in ``prismatic_joints``); a base parameter, a combination
+    of those, is shortened to its first term and the number of others, in
+    that term's unit. Unknown names come back with "" for what and unit.
+    """
+    if name in PAPER_PARAMETERS:
+        what, unit = PAPER_PARAMETERS[name]
+        return name, what, unit
+    terms = re.split(r" [+-] ", name)
+    first = terms[0]
+    owner, _, kind = first.rpartition(".")
+    units = _KIND_UNITS.get(kind)
+    if units is None:
+        return name, "", ""
+    others = len(terms) - 1
+    short = f"{first} + {others} term{'s' * (others > 1)}" if others else first
+    return short, "", units[1] if owner in prismatic_joints else units[0]
+
+
+def _prismatic_joints(plant: MultibodyPlant | None) -> set[str]:
+    if plant is None:
+        return set()
+    names = set()
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.type_name() == "prismatic":
+            model = plant.GetModelInstanceName(joint.model_instance())
+            names |= {joint.name(), f"{model}::{joint.name()}"}
+    return names
+
+
+def _parameter_note(names: Sequence[str]) -> str:
+    if all(name in PAPER_PARAMETERS for name in names):
+        return _PAPER_NOTE
+    if any(re.search(r" [+-] ", name) for name in names):
+        return _BASE_NOTE
+    if any(parameter_description(name)[2] for name in names):
+        return _FULL_NOTE
+    return ""
 
 
 def plot_parameter_estimates(
@@ -196,8 +330,15 @@ def plot_parameter_estimates(
     theta_true: np.ndarray,
     names: list[str],
     title: str,
+    *,
+    plant: MultibodyPlant | None = None,
 ) -> Figure:
-    """θ̂_j(t) against the true θ_j (dashed), one small axes per parameter."""
+    """θ̂_j(t) against the true θ_j (dashed), one small axes per parameter.
+
+    Each axes is titled with the parameter, its unit and (for the paper's
+    regressor) what it is (:func:`parameter_description`; ``plant`` tells
+    which joints are prismatic); a note under the figure defines the symbols.
+    """
     theta_true = np.asarray(theta_true, dtype=float)
     p = theta_true.size
     if len(names) != p or result.theta_hat.shape[1:] != (p,):
@@ -209,11 +350,12 @@ def plot_parameter_estimates(
     ncols = math.ceil(math.sqrt(p)) if many else min(p, 3)
     nrows = math.ceil(p / ncols)
     fig = Figure(
-        figsize=(2.0 * ncols + 2.0, 1.1 + (1.3 if many else 2.0) * nrows),
+        figsize=(2.4 * ncols + 2.0, 1.4 + (1.35 if many else 2.1) * nrows),
         layout="constrained",
     )
     grid = _axes_grid(fig, p, ncols)
     small = "x-small" if many else "small"
+    prismatic = _prismatic_joints(plant)
     for j, ax in enumerate(grid):
         ax.plot(
             result.t,
@@ -223,7 +365,9 @@ def plot_parameter_estimates(
             label=f"θ̂ {names[j]}",
         )
         ax.axhline(theta_true[j], color="k", ls="--", lw=0.9, label=names[j])
-        ax.set_title(names[j], fontsize=small)
+        short, what, unit = parameter_description(names[j], prismatic)
+        heading = f"{short} [{unit}]" if unit else short
+        ax.set_title(f"{heading}\n{what}" if what else heading, fontsize=small)
         ax.tick_params(labelsize=small)
         ax.grid(alpha=0.3)
     fig.legend(  # one key for all the small axes: each is titled by its θ_j
@@ -233,17 +377,24 @@ def plot_parameter_estimates(
         ncols=2,
         fontsize="small",
         frameon=False,
+        # The symbols of the axes' titles, defined where the key is.
+        title=_parameter_note(names) or None,
+        title_fontsize="x-small",
     )
     fig.suptitle(f"{title}: parameter estimates, design {result.design}")
     return fig
 
 
 def plot_lyapunov(result: SimulationResult, gains: ControlGains, title: str) -> Figure:
-    """V(t), and V̇(t) with the paper's bound −β‖x‖² (eq. Vldot5)."""
+    """V(t), and V̇(t) with the paper's bound −β‖x‖² (its eq. 33, V̇ ≤ −β‖x‖²).
+
+    V̇ is negative and spans decades, so its axis is symmetric-log, linear
+    near 0; the axes' title says so.
+    """
     missing = [k for k in _LYAPUNOV_SIGNALS if getattr(result, k) is None]
     if missing:
         raise ValueError(f"the run logged no {', '.join(missing)}: nothing to plot")
-    fig = Figure(figsize=(8.0, 5.5), layout="constrained")
+    fig = Figure(figsize=(8.0, 5.8), layout="constrained")
     ax_V, ax_Vdot = fig.subplots(2, 1, sharex=True)
     t = result.t
     ax_V.plot(t, result.V, color="tab:blue", lw=1.0, label="V")
@@ -252,10 +403,18 @@ def plot_lyapunov(result: SimulationResult, gains: ControlGains, title: str) -> 
     ax_V.set_ylabel("V [J]")
     bound = lyapunov_rate_bound(gains, result.r, result.e, result.Ke)
     ax_Vdot.plot(t, result.Vdot, color="tab:blue", lw=1.0, label="V̇")
-    ax_Vdot.plot(t, bound, color="k", ls="--", lw=0.9, label="−β‖x‖², eq. (Vldot5)")
+    ax_Vdot.plot(
+        t, bound, color="k", ls="--", lw=0.9, label="−β‖x‖², the paper's bound (33)"
+    )
     scale = max(np.abs(result.Vdot).max(initial=0.0), np.abs(bound).max(initial=0.0))
     if scale > 0:  # V̇ spans decades as the errors converge
-        ax_Vdot.set_yscale("symlog", linthresh=max(1e-6 * scale, 1e-12))
+        linear = max(1e-6 * scale, 1e-12)
+        ax_Vdot.set_yscale("symlog", linthresh=linear)
+        ax_Vdot.set_title(
+            "V̇ on a symmetric log axis: below 0, lower is a faster decrease "
+            f"(linear for |V̇| < {linear:.1g} W)",
+            fontsize="small",
+        )
     ax_Vdot.set_ylabel("V̇ [W]")
     ax_Vdot.set_xlabel("t [s]")
     for ax in (ax_V, ax_Vdot):
@@ -266,12 +425,17 @@ def plot_lyapunov(result: SimulationResult, gains: ControlGains, title: str) -> 
 
 
 def plot_gain_designs(
-    designs: Mapping[str, GainDesign], joint: int = 0, title: str = ""
+    designs: Mapping[str, GainDesign],
+    joint: int = 0,
+    title: str = "",
+    joint_units: Sequence[tuple[str, str]] | None = None,
 ) -> Figure:
     """Ke(e) (log scale) and the barrier term of V against e/Δ, for one joint."""
     s = np.linspace(-0.995, 0.995, 399)
     fig = Figure(figsize=(10.0, 4.2), layout="constrained")
     ax_K, ax_U = fig.subplots(1, 2, sharex=True)
+    n = next(iter(designs.values())).k.size
+    position, force = _units(joint_units, n)[joint]
     for index, (name, design) in enumerate(designs.items()):
         e = np.zeros((s.size, design.k.size))
         e[:, joint] = s * design.Delta[joint]
@@ -282,7 +446,7 @@ def plot_gain_designs(
         ax_K.plot(s, gain, color=_color(name, index), label=label)
         ax_U.plot(s, term, color=_color(name, index), label=label)
     ax_K.set_yscale("log")
-    ax_K.set_ylabel(f"Ke_{joint + 1}(e) [N·m/rad]")
+    ax_K.set_ylabel(f"Ke_{joint + 1}(e) [{force}/{position}]")
     ax_U.set_ylabel(f"barrier term of V, joint {joint + 1} [J]")
     # The terms differ by decades near ±Δ; near e = 0 (where they are 0 and
     # alike, ~ e²) the log scale cuts them off at |e| = Δ/10.
@@ -363,7 +527,9 @@ def plot_certified_bounds(
 
 def true_parameters(prepared: PreparedScenario) -> tuple[np.ndarray, list[str]]:
     """The arm's own θ and its names, read as the controller reads them."""
-    plant = MakeArmPlant(DiagramBuilder(), prepared.scenario.arm_source())
+    plant = prepared.plant
+    if plant is None:  # a PreparedScenario built by hand
+        plant = MakeArmPlant(DiagramBuilder(), prepared.scenario.arm_source())
     regressor = MakeRegressor(plant, prepared.scenario.regressor)
     theta = regressor.parameters(plant.CreateDefaultContext())
     return theta, list(regressor.parameter_names)
@@ -379,22 +545,26 @@ def write_scenario_figures(
     ``results`` are runs of ``prepared``'s designs, baselines included: they
     appear in the tracking-error, torque, parameter (and, with a Lyapunov
     function of the paper's form, Lyapunov) figures; the certified bounds and
-    the gain-design curves are of the gain designs only. Returns the paths
-    written.
+    the gain-design curves are of the gain designs only. Units are the
+    arm's joints'. Returns the paths written.
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     name = prepared.scenario.name
+    plant = prepared.plant
+    units = None if plant is None else limits.joint_units(plant)
     ran = {k: r for k, r in results.items() if len(r.t)}
     gain_runs = {k: r for k, r in ran.items() if k in prepared.designs}
     figures: dict[str, Figure] = {}
     if ran:
-        figures["tracking_error"] = plot_tracking_errors(ran, prepared.Delta, name)
-        figures["torques"] = plot_torques(ran, name)
+        figures["tracking_error"] = plot_tracking_errors(
+            ran, prepared.Delta, name, units
+        )
+        figures["torques"] = plot_torques(ran, name, units)
         theta, names = true_parameters(prepared)
         for design, result in ran.items():
             figures[f"parameters_{design}"] = plot_parameter_estimates(
-                result, theta, names, name
+                result, theta, names, name, plant=plant
             )
             if all(getattr(result, k) is not None for k in _LYAPUNOV_SIGNALS):
                 figures[f"lyapunov_{design}"] = plot_lyapunov(
@@ -405,7 +575,9 @@ def write_scenario_figures(
             gain_runs, prepared.designs, name
         )
     if prepared.designs:
-        figures["gain_designs"] = plot_gain_designs(prepared.designs, title=name)
+        figures["gain_designs"] = plot_gain_designs(
+            prepared.designs, title=name, joint_units=units
+        )
     paths = []
     for stem, fig in figures.items():
         path = folder / f"{stem}.png"

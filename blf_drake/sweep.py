@@ -38,6 +38,7 @@ from blf_drake.scenario import (
     report_design,
     run_design,
 )
+from blf_drake.scenario.check import check_sweep
 from blf_drake.simulation import Simulate
 
 #: Slack of "V̇ ≤ 0" on a run's max V̇ (V̇ is exact up to rounding).
@@ -115,10 +116,12 @@ def run_with_period(
     """Simulates ``design`` sampled every ``period`` (0: continuous): 'ok' or why not.
 
     ``criterion='bound'``: |e_i| < Δ_i throughout; no logging, and the run
-    stops at the first |e_i| ≥ Δ_i ('barrier_crossed'), whatever the design.
-    ``'lyapunov'``: also the Lyapunov decrease at every logged sample — the
-    paper's V̇ ≤ −β‖x‖² for log, tan, const; V̇ ≤ 0 for slotine_li ('vdot'
-    if it fails); designs without a Lyapunov function are refused.
+    stops at the first |e_i| ≥ Δ_i, whatever the design: 'barrier_crossed'
+    for a barrier design, 'constraint_violated' for another (the statuses of
+    :data:`blf_drake.simulation.STATUSES`). ``'lyapunov'``: also the
+    Lyapunov decrease at every logged sample — the paper's V̇ ≤ −β‖x‖² for
+    log, tan, const; V̇ ≤ 0 for slotine_li ('lyapunov_violated' if it
+    fails); designs without a Lyapunov function are refused.
     """
     if criterion not in CRITERIA:
         raise ValueError(f"criterion = '{criterion}': choose one of {CRITERIA}")
@@ -130,6 +133,7 @@ def run_with_period(
     sampled = dataclasses.replace(prepared, sample_period=period)
     # The bound needs no log (the monitor sees every step); V̇ is read off it.
     loop = build_loop(sampled, design, **({} if lyapunov else {"log_period": None}))
+    barrier = loop.stop_at_barrier
     loop.stop_at_barrier = True
     result = Simulate(
         loop,
@@ -139,12 +143,14 @@ def run_with_period(
         prepared.integrator,
         plant_changes=prepared.true_arm.changes(),
     )
+    if result.status == "barrier_crossed" and not barrier:
+        return "constraint_violated"  # stopped here only to save the run's time
     if not lyapunov or result.status != "ok":
         return result.status
     complete_analysis(sampled, loop, result)
     report = report_design(sampled, result)
     holds = report.get("vdot_bound_holds", report["max_Vdot"] <= VDOT_SLACK)
-    return "ok" if holds else "vdot"
+    return "ok" if holds else "lyapunov_violated"
 
 
 def largest_sample_period(
@@ -203,12 +209,9 @@ def draw_run(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, dict]:
     rng = np.random.default_rng([seed, run])
     drawn = copy.deepcopy(scenario)
     config = scenario.sweep
+    check_sweep(config)
     draws: dict = {}
     if config.initial_error > 0:
-        if not config.initial_error < 1:
-            raise ScenarioError(
-                f"sweep.initial_error = {config.initial_error}: must be in [0, 1)"
-            )
         prepared = prepare(scenario)
         Delta = prepared.Delta
         e0 = rng.uniform(-1.0, 1.0, Delta.size) * config.initial_error * Delta
@@ -216,19 +219,11 @@ def draw_run(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, dict]:
         drawn.initial_state.q = (qd0 - e0).tolist()
         draws["e0"] = e0.tolist()
     if config.theta_hat0_scale:
-        if len(config.theta_hat0_scale) != 2:
-            raise ScenarioError(
-                f"sweep.theta_hat0_scale = {config.theta_hat0_scale}: give [low, high]"
-            )
         low, high = config.theta_hat0_scale
         drawn.theta_hat0_scale = float(rng.uniform(low, high))
         draws["theta_hat0_scale"] = drawn.theta_hat0_scale
     spread = config.true_theta_spread
     if spread != 0.0:
-        if not (np.isfinite(spread) and 0.0 < spread < 1.0):
-            raise ScenarioError(
-                f"sweep.true_theta_spread = {spread}: must be in [0, 1)"
-            )
         # One draw per part: bodies, joints, then actuators with a rotor.
         count = true_theta_parts(prepare(scenario).plant).total
         scales = rng.uniform(1.0 - spread, 1.0 + spread, count)

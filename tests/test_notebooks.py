@@ -2,11 +2,14 @@
 
 Each notebook runs in a kernel of this interpreter (see
 :mod:`blf_drake.notebook_runner`) in a temporary folder; any error, any
-stderr output and any warning in an output fails it.
+stderr output and any warning in an output fails it, and so does a file it
+writes anywhere but its working folder (``make notebooks`` once wrote
+``results/notebooks/results/``).
 """
 
 from __future__ import annotations
 
+import subprocess
 import sys
 from pathlib import Path
 
@@ -15,6 +18,7 @@ import pytest
 
 from blf_drake.notebook_runner import (
     DURATION_VARIABLE,
+    EXTRA,
     execute_notebook,
     output_problems,
     unclean_cells,
@@ -25,8 +29,8 @@ NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
 #: Simulated seconds per notebook under test: the 7-dof arm is slow.
 DURATIONS = {"03_iiwa14": 0.2}
 DEFAULT_DURATION = 0.5
-#: Files a notebook writes, relative to its working folder.
-WRITES = {"03_iiwa14": ["results/iiwa14_tan.html"]}
+#: Files a notebook writes, in its working folder.
+WRITES = {"03_iiwa14": ["iiwa14_tan.html"]}
 CELL_TIMEOUT_S = 120
 
 
@@ -62,8 +66,9 @@ def test_notebook_runs_without_errors_or_warnings(path, tmp_path):
         if "image/png" in output.get("data", {})
     ]
     assert figures, "no figure was displayed"
-    for written in WRITES.get(path.stem, []):
-        assert (tmp_path / written).is_file(), written
+    written = sorted(p.name for p in tmp_path.iterdir())
+    assert written == sorted(WRITES.get(path.stem, []))
+    assert all((tmp_path / name).is_file() for name in written)
 
 
 def test_kernel_runs_this_interpreter(tmp_path):
@@ -100,3 +105,37 @@ def test_problems_are_found():
         "cell 2: warning: RuntimeWarning: x",
     ]
     assert unclean_cells(notebook) == [0, 1, 2]
+
+
+def test_the_runner_names_the_extra_it_needs():
+    """As from an installed package without Jupyter: one line, status 2."""
+    hide = "import sys, runpy; sys.modules['nbformat'] = None; sys.argv = ['x']; "
+    run = "runpy.run_module('blf_drake.notebook_runner', run_name='__main__')"
+    done = subprocess.run(
+        [sys.executable, "-c", hide + run], capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 2
+    (line,) = done.stderr.strip().splitlines()
+    assert "nbformat" in line and f"pip install 'blf_drake[{EXTRA}]'" in line
+    assert done.stdout == ""
+
+
+def test_the_runner_writes_the_executed_copy_and_its_time(tmp_path):
+    notebook = tmp_path / "tiny.ipynb"
+    nbformat.write(
+        nbformat.v4.new_notebook(
+            cells=[nbformat.v4.new_code_cell("open('made.txt', 'w').write('x')")]
+        ),
+        notebook,
+    )
+    out = tmp_path / "out"
+    runner = [sys.executable, "-m", "blf_drake.notebook_runner"]
+    done = subprocess.run(
+        [*runner, str(notebook), "--output-dir", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert f"wrote {out / 'tiny.ipynb'} (" in done.stdout and " s)" in done.stdout
+    assert sorted(p.name for p in out.iterdir()) == ["made.txt", "tiny.ipynb"]

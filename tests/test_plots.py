@@ -1,16 +1,28 @@
 """The figures show the logged data: lines equal the results, bounds sit at ±Δ,
-the gain curves equal the designs, and the V̇ bound is −β‖x‖² of eq. (Vldot5)."""
+the gain curves equal the designs, and the V̇ bound is −β‖x‖², the paper's
+eq. (33). Axes carry the joints' units (m and N on a prismatic joint), and θ
+entries their meaning: the paper's p1, p2, p3 are checked against the arm."""
 
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.image import imread
 
 from blf_drake import plots
-from blf_drake.scenario import build_loop, load_scenario, prepare, run_design
+from blf_drake.cli import format_table
+from blf_drake.scenario import (
+    build_loop,
+    load_scenario,
+    parse_scenario,
+    prepare,
+    report_design,
+    run_design,
+)
 
 DURATION = 1.0
 
@@ -137,7 +149,7 @@ def test_lyapunov_rate_bound_is_minus_beta_x_squared(paper, design):
     measured, bound_line = ax_Vdot.get_lines()
     np.testing.assert_allclose(measured.get_ydata(), result.Vdot)
     bound = np.asarray(bound_line.get_ydata())
-    # eq. (beta1), per sample; eq. (Vldot5) with ‖x‖² = ‖r‖² + ‖e‖².
+    # β of the paper's eq. (32), per sample; eq. (33) with ‖x‖² = ‖r‖² + ‖e‖².
     beta = np.minimum(
         gains.Kr.min(), (result.Ke * gains.alpha).min(axis=1) - 1 / (4 * gains.kn)
     )
@@ -229,3 +241,190 @@ def test_baselines_join_the_comparison_figures(tmp_path):
     figure = plots.plot_tracking_errors(results, prepared.Delta, "compare")
     labels = {line.get_label() for line in figure.axes[0].get_lines()}
     assert {"tan", "idc_exact"} <= labels
+
+
+def test_the_lyapunov_rate_axis_says_how_to_read_it(paper):
+    prepared, results = paper
+    fig = plots.plot_lyapunov(results["tan"], prepared.gains, "paper")
+    _, ax_Vdot = fig.axes
+    assert ax_Vdot.get_yscale() == "symlog"
+    assert "symmetric log axis" in ax_Vdot.get_title()
+    assert "lower is a faster decrease" in ax_Vdot.get_title()
+    assert "(33)" in ax_Vdot.get_lines()[1].get_label()
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0], ids=["above", "below"])
+@pytest.mark.parametrize("peak_time", [0.15, 0.5, 0.85])
+def test_the_zoom_insets_tick_labels_clear_the_bound_and_the_axes(
+    paper, peak_time, sign
+):
+    """Wherever the inset goes, its ticks are labelled on its far side from
+    the data, no label sits on the ±Δ line, and every one is inside the axes
+    (none clipped by the figure's edge, none over the axes' own labels)."""
+    prepared, results = paper
+    Delta = prepared.designs["log"].Delta
+    result = results["log"]
+    e = result.e.copy()
+    e[:, 0] = sign * 0.97 * Delta[0] * np.exp(-(((result.t - peak_time) / 0.05) ** 2))
+    fig = plots.plot_tracking_errors(
+        {"log": dataclasses.replace(result, e=e)}, Delta, "paper"
+    )
+    FigureCanvasAgg(fig).draw()
+    ax = _visible_axes(fig)[0]
+    (inset,) = ax.child_axes
+    assert inset.xaxis.get_ticks_position() == ("top" if sign > 0 else "bottom")
+    bound_y = ax.transData.transform((0.0, sign * Delta[0]))[1]
+    (t0, t1), (y0, y1) = inset.get_xlim(), inset.get_ylim()
+    labels = [  # those drawn: the locator's ticks inside the inset's limits
+        label
+        for label in inset.get_xticklabels()
+        if label.get_text() and t0 <= label.get_position()[0] <= t1
+    ] + [
+        label
+        for label in inset.get_yticklabels()
+        if label.get_text() and y0 <= label.get_position()[1] <= y1
+    ]
+    assert len(labels) >= 4
+    frame = ax.bbox
+    for label in labels:
+        box = label.get_window_extent()
+        assert not box.y0 <= bound_y <= box.y1, label.get_text()
+        assert frame.x0 <= box.x0 and box.x1 <= frame.x1, label.get_text()
+        assert frame.y0 <= box.y0 and box.y1 <= frame.y1, label.get_text()
+
+
+def test_the_paper_parameters_are_what_their_titles_say(paper):
+    """p1 = m1 lc1² + m2 (l1² + lc2²) + I1 + I2, p2 = m2 lc2² + I2,
+    p3 = m2 l1 lc2, fd_i the joint damping: from the arm's own links."""
+    prepared, results = paper
+    plant = prepared.plant
+    context = plant.CreateDefaultContext()
+    link_1, link_2 = (plant.GetBodyByName(name) for name in ("link_1", "link_2"))
+    m1, m2 = (link.default_mass() for link in (link_1, link_2))
+    lc1, lc2 = (link.default_com()[0] for link in (link_1, link_2))
+    I1, I2 = (
+        link.default_spatial_inertia()
+        .Shift(link.default_com())
+        .CalcRotationalInertia()
+        .get_moments()[2]
+        for link in (link_1, link_2)
+    )
+    joint_2 = plant.GetJointByName("joint_2")
+    l1 = joint_2.frame_on_parent().GetFixedPoseInBodyFrame().translation()[0]
+    damping = [
+        plant.GetJointByName(f"joint_{i}").GetDampingVector(context)[0] for i in (1, 2)
+    ]
+    theta, names = plots.true_parameters(prepared)
+    assert names == ["p1", "p2", "p3", "fd1", "fd2"]
+    np.testing.assert_allclose(
+        theta,
+        [
+            m1 * lc1**2 + m2 * (l1**2 + lc2**2) + I1 + I2,
+            m2 * lc2**2 + I2,
+            m2 * l1 * lc2,
+            *damping,
+        ],
+        rtol=1e-12,
+    )
+    fig = plots.plot_parameter_estimates(results["tan"], theta, names, "paper")
+    titles = [ax.get_title() for ax in _visible_axes(fig)]
+    assert titles[0] == "p1 [kg·m²]\n= m1 lc1² + m2 (l1² + lc2²) + I1 + I2"
+    assert titles[1] == "p2 [kg·m²]\n= m2 lc2² + I2"
+    assert titles[2] == "p3 [kg·m²]\n= m2 l1 lc2"
+    assert titles[3] == "fd1 [N·m·s/rad]\nviscous friction of joint 1"
+    (legend,) = fig.legends
+    assert "lc_i: joint i to that centre" in legend.get_title().get_text()
+
+
+@pytest.mark.parametrize(
+    "name, prismatic, expected",
+    [
+        ("link_1.m", (), ("link_1.m", "", "kg")),
+        ("link_1.mcy", (), ("link_1.mcy", "", "kg·m")),
+        ("link_1.Ixz", (), ("link_1.Ixz", "", "kg·m²")),
+        ("joint_1.damping", (), ("joint_1.damping", "", "N·m·s/rad")),
+        ("joint_3.damping", ("joint_3",), ("joint_3.damping", "", "N·s/m")),
+        (
+            "joint_3.reflected_inertia",
+            ("joint_3",),
+            ("joint_3.reflected_inertia", "", "kg"),
+        ),
+        (
+            "link_2.mcy + 0.2045*link_3.m + link_3.mcz - 0.42*link_4.m",
+            (),
+            ("link_2.mcy + 3 terms", "", "kg·m"),
+        ),
+        (
+            "joint_1.reflected_inertia + link_1.Izz",
+            (),
+            ("joint_1.reflected_inertia + 1 term", "", "kg·m²"),
+        ),
+        ("theta7", (), ("theta7", "", "")),
+    ],
+)
+def test_parameter_descriptions(name, prismatic, expected):
+    assert plots.parameter_description(name, prismatic) == expected
+
+
+THREE_LINK = """directives:
+- add_model: {{name: arm, file: package://my_arm/urdf/three_link.urdf}}
+package_map: {{my_arm: {models}}}
+regressor: automatic
+duration: 0.05
+trajectory: {{kind: sine_ramp, amplitude: [0.1, 0.1, 0.02], frequency: 1.0,
+  offset: [0.0, 0.0, 0.1]}}
+initial_state: {{q: [0.01, 0.01, 0.1], v: [0.0, 0.0, 0.0]}}
+controller:
+  alpha: [2.0, 2.0, 2.0]
+  Kr: [1.0, 1.0, 1.0]
+  Delta: [0.1, 0.1, 0.05]
+  Gamma: [1.0]
+  designs: {{tan: {{k: [1.0, 1.0, 1.0]}}}}
+"""
+
+
+@pytest.fixture(scope="module")
+def three_link():
+    """Revolute joints 1, 2 and the prismatic joint 3 of the test package."""
+    models = Path(__file__).parent / "models" / "my_arm_package"
+    prepared = prepare(parse_scenario(THREE_LINK.format(models=models)))
+    return prepared, {"tan": run_design(prepared, "tan")}
+
+
+def test_a_prismatic_joint_is_in_metres_and_newtons(three_link, tmp_path):
+    prepared, results = three_link
+    paths = plots.write_scenario_figures(prepared, results, tmp_path)
+    assert {p.stem for p in paths} >= {"tracking_error", "torques", "parameters_tan"}
+    units = [("rad", "N·m"), ("rad", "N·m"), ("m", "N")]
+    errors = plots.plot_tracking_errors(results, prepared.Delta, "arm", units)
+    assert [ax.get_ylabel() for ax in _visible_axes(errors)] == [
+        "e_1 [rad]",
+        "e_2 [rad]",
+        "e_3 [m]",
+    ]
+    torques = plots.plot_torques(results, "arm", units)
+    assert [ax.get_ylabel() for ax in _visible_axes(torques)][2] == "τ_3 [N]"
+    gains = plots.plot_gain_designs(prepared.designs, joint=2, joint_units=units)
+    assert gains.axes[0].get_ylabel() == "Ke_3(e) [N/m]"
+    theta, names = plots.true_parameters(prepared)
+    fig = plots.plot_parameter_estimates(
+        results["tan"], theta, names, "arm", plant=prepared.plant
+    )
+    titles = dict(
+        zip(names, (ax.get_title() for ax in _visible_axes(fig)), strict=True)
+    )
+    assert titles["joint_3.damping"] == "joint_3.damping [N·s/m]"
+    assert titles["joint_3.reflected_inertia"] == "joint_3.reflected_inertia [kg]"
+    assert titles["joint_1.damping"] == "joint_1.damping [N·m·s/rad]"
+    assert titles["link_3.mcx"] == "link_3.mcx [kg·m]"
+
+
+def test_the_table_gives_a_unit_per_cell_for_mixed_joints(three_link):
+    prepared, results = three_link
+    reports = {"tan": report_design(prepared, results["tan"])}
+    _, units, _, row = format_table(reports, prepared).splitlines()
+    assert "[rad]" not in units  # RMS e and peak |τ| mix rad and m, N·m and N
+    rms = reports["tan"]["rms_e"]
+    j = int(np.argmax(rms))
+    unit = "m" if j == 2 else "rad"
+    assert f"{rms[j]:.2g} {unit} j{j + 1}" in row
