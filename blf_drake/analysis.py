@@ -87,7 +87,7 @@ def tracking_error_of(result: SimulationResult) -> np.ndarray:
 def lyapunov_rate_bound(
     gains: ControlGains, r: np.ndarray, e: np.ndarray, Ke: np.ndarray
 ) -> np.ndarray:
-    """−β(t)‖x(t)‖², x = [r; e], eq. (Vldot5), β of eq. (beta1) at each sample."""
+    """−β(t)‖x(t)‖², x = [r; e], eq. (33), β of eq. (32) at each sample."""
     b = np.array([beta(gains, Ke_t) for Ke_t in Ke])
     return -b * (np.sum(r**2, axis=1) + np.sum(e**2, axis=1))
 
@@ -110,10 +110,10 @@ def theorem_check(
     exactly t_k > 0 is the one before the change); empty: the plant's
     default parameters throughout.
 
-    ``chi_bound_holds``: ‖χ‖ ≤ ρ1‖e‖ + ρ2‖r‖ (eq. chiBound) at every logged
+    ``chi_bound_holds``: ‖χ‖ ≤ ρ1‖e‖ + ρ2‖r‖ (eq. (17)) at every logged
     sample, χ from the true model; ``worst_chi_ratio`` is the largest
-    ‖χ‖ / (ρ1‖e‖ + ρ2‖r‖). ``beta_min``: the least β of eq. (beta1) along
-    the run. ``vdot_bound_holds``: V̇ ≤ −β‖x‖² (eq. Vldot5) at every sample,
+    ‖χ‖ / (ρ1‖e‖ + ρ2‖r‖). ``beta_min``: the least β of eq. (32) along
+    the run. ``vdot_bound_holds``: V̇ ≤ −β‖x‖² (eq. (33)) at every sample,
     within :data:`VDOT_TOLERANCE` times max(1, max |V̇|) for rounding.
 
     ``premises``: {name: {"holds", "detail"}} for each of :data:`PREMISES`

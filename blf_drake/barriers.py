@@ -2,16 +2,16 @@
 
 For joint i with bound Δ_i > 0 and gain k_i > 0 (all maps act per joint):
 
-- ``log``   (eq. Keln):  Ke_i(e) = k_i / (Δ_i² − e_i²),
-  barrier term of V (eq. Vl): (k_i/2) ln(Δ_i² / (Δ_i² − e_i²)).
-- ``tan``   (eq. Ketr):  Ke_i(e) = k_i (1 + tan²(π/2 · e_i²/Δ_i²)),
-  barrier term (eq. Vt): (k_i Δ_i²/π) tan(π/2 · e_i²/Δ_i²); k_i = 1 is the
+- ``log``   (eq. (23)):  Ke_i(e) = k_i / (Δ_i² − e_i²),
+  barrier term of V (eq. (25)): (k_i/2) ln(Δ_i² / (Δ_i² − e_i²)).
+- ``tan``   (eq. (24)):  Ke_i(e) = k_i (1 + tan²(π/2 · e_i²/Δ_i²)),
+  barrier term (eq. (34)): (k_i Δ_i²/π) tan(π/2 · e_i²/Δ_i²); k_i = 1 is the
   paper's second design.
 - ``const``: Ke_i = k_i, term (k_i/2) e_i²: plain desired compensation, the
   baseline with no constraint guarantee.
 
 In each design the gradient of the barrier term is Ke(e) e, which is what
-makes e^T Ke ė appear in V̇ (eqs. Vldot1a, Vtdot1a). Because V does not grow
+makes e^T Ke ė appear in V̇ (eqs. (27), (36)). Because V does not grow
 where the theorem's conditions hold, each barrier term is bounded by V(0),
 which certifies a bound on |e_i| before any simulation. Pure numpy.
 
@@ -104,7 +104,7 @@ class GainDesign(ABC):
 
 
 class LogBarrier(GainDesign):
-    """Ke_i = k_i / (Δ_i² − e_i²), eq. (Keln)."""
+    """Ke_i = k_i / (Δ_i² − e_i²), eq. (23)."""
 
     name = "log"
 
@@ -121,7 +121,7 @@ class LogBarrier(GainDesign):
 
 
 class TanBarrier(GainDesign):
-    """Ke_i = k_i (1 + tan²(π/2 · e_i²/Δ_i²)), eq. (Ketr)."""
+    """Ke_i = k_i (1 + tan²(π/2 · e_i²/Δ_i²)), eq. (24)."""
 
     name = "tan"
 

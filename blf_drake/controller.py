@@ -296,7 +296,7 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
         )
 
     def CalcLyapunovValue(self, context: Context) -> float:
-        """V = ½ rᵀ M(q) r + (barrier term) + ½ θ̃ᵀ Γ⁻¹ θ̃, eqs. (Vl), (Vt)."""
+        """V = ½ rᵀ M(q) r + (barrier term) + ½ θ̃ᵀ Γ⁻¹ θ̃, eqs. (25), (34)."""
         s = self._Signals(context)
         M = mass_matrix(self._plant, self._plant_context, s.q)
         theta_tilde = self._theta - s.theta_hat
@@ -314,7 +314,7 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
         dynamics at acceleration qd'' + α ė minus τ; ½ rᵀ Ṁ r = rᵀ C(q, v) r
         (Property 2); the barrier term changes at (Ke e)ᵀ ė, its gradient
         (unheld: see :mod:`blf_drake.barriers`); and
-        d/dt ½ θ̃ᵀ Γ⁻¹ θ̃ = −θ̃ᵀ Γ⁻¹ θ̂'. Hence (eqs. Vldot1, Vtdot1)
+        d/dt ½ θ̃ᵀ Γ⁻¹ θ̃ = −θ̃ᵀ Γ⁻¹ θ̂'. Hence (eqs. (26), (35))
         V̇ = rᵀ(ID(q, v, qd'' + α ė) − τ) + rᵀ C(q, v) r + (Ke e)ᵀ ė
             − θ̃ᵀ Γ⁻¹ θ̂'.
         """

@@ -107,7 +107,7 @@ def test_gain_condition_fails_when_kn_is_too_small():
     prepared = paper(edits=[("kn: 0.25", "kn: 0.1")])
     result, report = run(prepared)
     assert failed(report) == {"gain_condition"}
-    # β of eq. (beta1) from the logged gains, here.
+    # β of eq. (32) from the logged gains, here.
     Kr, alpha = np.array([1.0, 1.0]), np.array([2.0, 2.0])
     beta = np.minimum(Kr.min(), np.min(result.Ke * alpha, axis=1) - 1 / (4 * 0.1))
     bad = int(np.count_nonzero(beta <= 0))
