@@ -190,7 +190,11 @@ def _arguments(argv) -> argparse.Namespace:
         help="seeded Monte Carlo runs of a scenario",
         description=_wrap(
             "Seeded Monte Carlo runs of a scenario (its sweep: section says what "
-            "is drawn), then a summary per design."
+            "is drawn), here, on local processes or on a Dask cluster, then a "
+            "summary per design, split by whether the theorem's conditions held "
+            "on the run. A simulation the machinery could not run (a worker "
+            "died) is retried; one still not run is reported, with status 1. "
+            "Ctrl-C stops the sweep with status 130, every finished run kept."
         ),
         **common,
     )
@@ -200,10 +204,33 @@ def _arguments(argv) -> argparse.Namespace:
         "--workers", type=int, default=1, help="processes (1: run here, in order)"
     )
     sweep.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on a Dask cluster (pip install 'blf_drake[cluster]'): a running "
+        "scheduler's address (tcp://HOST:8786), or local:W for a cluster of W "
+        "worker processes started for the sweep",
+    )
+    sweep.add_argument(
+        "--run-timeout",
+        type=float,
+        metavar="S",
+        help="a simulation still running after S seconds stops and is recorded "
+        "as failed (default: no limit)",
+    )
+    sweep.add_argument(
         "--json",
         type=Path,
         metavar="OUT.jsonl",
-        help="JSON lines, one per run, appended as runs finish (rerun to resume)",
+        help="JSON lines, one per run, appended as runs finish (rerun to resume; "
+        "the file's header must be the same experiment)",
+    )
+    sweep.add_argument(
+        "--plots",
+        type=Path,
+        metavar="DIR",
+        help="write figures (PNG) in this folder: per design the distribution "
+        "of max |e_i|/Δ_i, also by the theorem's conditions, and against the "
+        "true arm drawn",
     )
     sweep.add_argument("--seed", type=int, default=0, help="seed of the draws")
     sweep.add_argument(
@@ -450,32 +477,83 @@ def max_period(args: argparse.Namespace) -> int:
 
 
 def sweep(args: argparse.Namespace) -> int:
-    from blf_drake.sweep import run_sweep, summarize
+    import signal
 
-    scenario, prepared = _load(args)
+    from blf_drake.sweep import SweepIncompleteError, run_sweep
+    from blf_drake.sweep_cluster import DaskPool, ProcessPool, parse_scheduler
+    from blf_drake.sweep_summary import claim_lines, summarize
+
+    if args.runs < 1:
+        raise ScenarioError(f"--runs = {args.runs}: must be >= 1")
     if args.workers < 1:
         raise ScenarioError(f"--workers = {args.workers}: must be >= 1")
+    if args.run_timeout is not None and not args.run_timeout > 0:
+        raise ScenarioError(f"--run-timeout = {args.run_timeout}: must be > 0")
+    pool = None
+    if args.scheduler is not None:
+        if args.workers != 1:
+            raise ScenarioError(
+                "--workers with --scheduler: give one (a cluster has its workers)"
+            )
+        pool = DaskPool(parse_scheduler(args.scheduler))
+    elif args.workers > 1:
+        pool = ProcessPool(args.workers)
+    scenario, prepared = _load(args)
 
     designs = args.designs or list(scenario.controller.designs)
     progress = _SweepProgress(args.runs * len(designs))
-    options = dict(
-        seed=args.seed, designs=args.designs, path=args.json, progress=progress
-    )
-    if args.workers > 1:
-        with ProcessPoolExecutor(args.workers) as pool:
-            records = run_sweep(scenario, args.runs, executor=pool, **options)
-    else:
-        records = run_sweep(scenario, args.runs, **options)
+    not_run = {}
+    try:
+        records = run_sweep(
+            scenario,
+            args.runs,
+            seed=args.seed,
+            designs=args.designs,
+            executor=pool,
+            path=args.json,
+            progress=progress,
+            run_timeout=args.run_timeout,
+        )
+    except SweepIncompleteError as incomplete:
+        records, not_run = incomplete.records, incomplete.not_run
+    except KeyboardInterrupt:
+        progress.close()
+        kept = f", in {args.json} (rerun to resume)" if args.json else ""
+        print(
+            f"{PROG}: interrupted: {progress.finished_count} simulations finished"
+            f"{kept}; the rest cancelled",
+            file=sys.stderr,
+        )
+        return 128 + signal.SIGINT  # 130, as a shell reports a Ctrl-C
     progress.close()
+    where = "here" if pool is None else f"on {pool.describe()}"
     print(
         f"scenario {scenario.name}: {args.runs} runs of {scenario.duration:g} s, "
-        f"seed {args.seed}"
+        f"seed {args.seed}, {where}"
     )
-    print(format_sweep_table(summarize(records, designs)))
+    summaries = summarize(records, designs)
+    print(format_sweep_table(summaries))
+    for line in claim_lines(summaries, barrier_designs(prepared)):
+        print(line)
     for record in records:
         if "error" in record:
             print(f"run {record['run']} {record['design']}: failed: {record['error']}")
-    return exit_status(prepared, ((r["design"], record_status(r)) for r in records))
+    if args.plots:
+        from blf_drake.sweep_plots import write_sweep_figures  # matplotlib
+
+        title = f"{scenario.name}, {len({r['run'] for r in records})} runs"
+        for path in write_sweep_figures(records, designs, args.plots, title):
+            print(f"wrote {path}")
+    status = exit_status(prepared, ((r["design"], record_status(r)) for r in records))
+    if not_run:
+        print(
+            f"not run: {len(not_run)} simulations (the machinery failed; rerun to "
+            "run them):"
+        )
+        for task, why in sorted(not_run.items()):
+            print(f"  {task}: {why}")
+        status = EXIT_FAILED
+    return status
 
 
 def record_status(record: dict) -> str:
@@ -485,16 +563,24 @@ def record_status(record: dict) -> str:
 
 
 class _SweepProgress:
-    """A progress bar on a terminal (a line per finished run elsewhere)."""
+    """A progress bar on a terminal (a line per finished run elsewhere), and
+    the machinery's notices (a worker lost, a run retried) on lines of their
+    own. :func:`blf_drake.sweep.run_sweep` calls ``started``, ``finished``
+    and ``notice``."""
 
     WIDTH = 30
 
     def __init__(self, total: int):
-        self._total, self._done, self._failed = total, 0, 0
+        self._total, self.finished_count, self._failed = total, 0, 0
         self._bar = sys.stderr.isatty()
 
-    def __call__(self, record: dict) -> None:
-        self._done += 1
+    def started(self, on_disk: int, to_run: int) -> None:
+        self._total = to_run
+        if on_disk:
+            self.notice(f"{on_disk} simulations already in the file; {to_run} to run")
+
+    def finished(self, record: dict) -> None:
+        self.finished_count += 1
         outcome = record_status(record)
         self._failed += outcome == "failed"
         if not self._bar:
@@ -502,18 +588,28 @@ class _SweepProgress:
                 f"  run {record['run']} {record['design']}: {outcome}", file=sys.stderr
             )
             return
-        filled = self.WIDTH * min(self._done, self._total) // max(self._total, 1)
+        self._draw()
+
+    def notice(self, text: str) -> None:
+        if self._bar:
+            print("\r\033[K", end="", file=sys.stderr)  # the bar's line, cleared
+        print(f"  {text}", file=sys.stderr, flush=True)
+        if self._bar and self.finished_count:
+            self._draw()
+
+    def _draw(self) -> None:
+        done = self.finished_count
+        filled = self.WIDTH * min(done, self._total) // max(self._total, 1)
         bar = "#" * filled + "-" * (self.WIDTH - filled)
         print(
-            f"\r  [{bar}] {self._done}/{self._total} simulations, "
-            f"{self._failed} failed",
+            f"\r  [{bar}] {done}/{self._total} simulations, {self._failed} failed",
             end="",
             file=sys.stderr,
             flush=True,
         )
 
     def close(self) -> None:
-        if self._bar and self._done:
+        if self._bar and self.finished_count:
             print(file=sys.stderr)
 
 

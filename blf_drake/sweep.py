@@ -11,19 +11,22 @@ monotone in T: the result is one bracket [holds at T_lo, fails at T_hi],
 found from below.
 
 :func:`run_sweep` runs a scenario many times with seeded perturbations
-(:mod:`blf_drake.faults`), on any ``concurrent.futures.Executor``, writing
-one JSON line per run as runs finish; see its docstring.
+(:mod:`blf_drake.faults`), here, on local processes or a Dask cluster
+(:mod:`blf_drake.sweep_cluster`, :mod:`blf_drake.sweep_tasks`), writing
+one JSON line per run as runs finish (:mod:`blf_drake.sweep_records`);
+:mod:`blf_drake.sweep_summary` sums the records up and
+:mod:`blf_drake.sweep_plots` draws them.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-import json
 import traceback
 from collections.abc import Callable, Iterable
-from concurrent.futures import Executor, as_completed
+from concurrent.futures import Executor
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -40,6 +43,9 @@ from blf_drake.scenario import (
 )
 from blf_drake.scenario.check import check_sweep
 from blf_drake.simulation import Simulate
+from blf_drake.sweep_cluster import RunPool, as_pool
+from blf_drake.sweep_records import SweepFile, SweepSettings, sweep_header
+from blf_drake.sweep_tasks import RunTimeout, deadline, run_tasks
 
 #: Slack of "V̇ ≤ 0" on a run's max V̇ (V̇ is exact up to rounding).
 VDOT_SLACK = 1e-9
@@ -189,14 +195,14 @@ def largest_sample_period(
 # ------------------------------------------------------------- Monte Carlo
 
 
-@dataclasses.dataclass(frozen=True)
-class SweepSettings:
-    """What identifies a sweep: its file's first line, checked on resume."""
+class Task(NamedTuple):
+    """One simulation of a sweep: a run (its draws) and a design."""
 
-    scenario: str
-    seed: int
-    duration: float
-    designs: tuple[str, ...]
+    run: int
+    design: str
+
+    def __str__(self) -> str:
+        return f"run {self.run} {self.design}"
 
 
 def draw_run(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, dict]:
@@ -236,46 +242,73 @@ def draw_run(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, dict]:
     return drawn, draws
 
 
-def run_one(scenario: Scenario, settings: SweepSettings, run: int, design: str):
+def run_one(
+    scenario: Scenario,
+    settings: SweepSettings,
+    run: int,
+    design: str,
+    run_timeout: float | None = None,
+) -> dict:
     """One (run, design) of a sweep as a JSON-ready record; never raises.
 
     ``{"run", "design", "draws", "report"}``, or ``"error"`` (the reason)
-    instead of ``"report"`` if the run could not be set up or simulated.
+    instead of ``"report"`` if the run could not be set up or simulated,
+    or was still running after ``run_timeout`` seconds: the run's own
+    failure, a result like any other.
     """
     record: dict = {"run": run, "design": design}
     try:
-        drawn, record["draws"] = draw_run(scenario, settings.seed, run)
-        prepared = prepare(drawn)
-        result = run_design(prepared, design, settings.duration)
-        record["report"] = report_design(prepared, result)
+        with deadline(run_timeout):
+            drawn, record["draws"] = draw_run(scenario, settings.seed, run)
+            prepared = prepare(drawn)
+            result = run_design(prepared, design, settings.duration)
+            record["report"] = report_design(prepared, result)
+    except RunTimeout:
+        record.pop("report", None)
+        record["error"] = f"timed out: still running after the {run_timeout:g} s limit"
     except Exception as error:  # recorded, so that the sweep goes on
         lines = traceback.format_exception_only(type(error), error)
         record["error"] = lines[-1].strip()
     return record
 
 
-def _read_records(path: Path, settings: SweepSettings) -> list[dict]:
-    """The records already in ``path`` (a sweep file), checking its header."""
-    if not path.exists():
-        return []
-    lines = path.read_text().splitlines()
-    if not lines:
-        return []
-    header = json.loads(lines[0])
-    mine = {"sweep": dataclasses.asdict(settings)}
-    mine["sweep"]["designs"] = list(settings.designs)
-    if header != mine:
-        raise ScenarioError(
-            f"{path}: holds another sweep ({header.get('sweep')}); "
-            "use another --json file or the same scenario, seed, duration, designs"
+class SweepProgress:
+    """What :func:`run_sweep` tells as it goes (any object with these three
+    methods will do); every method does nothing here.
+
+    ``started``: how many simulations the file already holds and how many
+    are to run; ``finished``: each new record; ``notice``: a line about
+    the machinery (a worker lost, a simulation retried or given up).
+    """
+
+    def started(self, on_disk: int, to_run: int) -> None:
+        pass
+
+    def finished(self, record: dict) -> None:
+        pass
+
+    def notice(self, text: str) -> None:
+        pass
+
+
+class _Finished(SweepProgress):
+    def __init__(self, call: Callable[[dict], None]):
+        self.finished = call
+
+
+class SweepIncompleteError(Exception):
+    """The machinery could not run some simulations of a sweep.
+
+    ``records``: those that ran (as :func:`run_sweep` returns them, and in
+    its file); ``not_run``: {Task: the last failure}. A resume runs them.
+    """
+
+    def __init__(self, records: list[dict], not_run: dict[Task, str]):
+        self.records, self.not_run = records, not_run
+        super().__init__(
+            f"{len(not_run)} simulations could not be run: "
+            + "; ".join(f"{task}: {why}" for task, why in sorted(not_run.items()))
         )
-    records = []
-    for line in lines[1:]:
-        try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError:  # a line cut short by a killed sweep
-            continue
-    return records
 
 
 def run_sweep(
@@ -285,21 +318,27 @@ def run_sweep(
     seed: int = 0,
     duration: float | None = None,
     designs: Iterable[str] | None = None,
-    executor: Executor | None = None,
+    executor: Executor | RunPool | None = None,
     path: Path | None = None,
-    progress: Callable[[dict], None] | None = None,
+    progress: SweepProgress | Callable[[dict], None] | None = None,
+    run_timeout: float | None = None,
 ) -> list[dict]:
     """Runs ``runs`` seeded draws of every design; returns all records by run.
 
-    Each (run, design) is a task (:func:`run_one`) for ``executor`` (any
-    ``concurrent.futures.Executor``: a process pool, a thread pool, Dask's
-    ``Client.get_executor()``; None runs them here, one after another).
-    With ``path``, its first line identifies the sweep and every record is
-    appended as one JSON line as soon as its task finishes; records already
-    in the file are not run again (resuming a stopped sweep, or extending it
-    to more runs). The records depend on (scenario, seed, run, design)
-    only, not on the executor or the order tasks finish in (but
-    ``wall_time_s`` does).
+    Each (run, design) is a task (:func:`run_one`) for ``executor``: a
+    :class:`~blf_drake.sweep_cluster.RunPool` (a ``ProcessPool`` or
+    ``DaskPool``, started here once the inputs and the file are checked, and
+    closed however the sweep ends), any ``concurrent.futures.Executor``
+    (the caller's, left open), or None: here, one after another. The
+    records depend on (scenario, seed, run, design) only, not on the
+    executor or the order tasks finish in (but ``wall_time_s`` does).
+
+    With ``path`` (a JSON lines file, :mod:`blf_drake.sweep_records`),
+    every record is appended as soon as its task finishes, and the (run,
+    design) already there are not run again: a resume, or an extension to
+    more runs, of the same experiment only (another's file is refused). A
+    failure of the machinery is no record: the task is retried, and what
+    could not be run raises :class:`SweepIncompleteError` at the end.
     """
     prepared = prepare(scenario)  # checks the scenario once, before any task
     draw_run(scenario, seed, 0)  # and its sweep section
@@ -312,112 +351,62 @@ def run_sweep(
             )
     if runs < 1:
         raise ScenarioError(f"--runs = {runs}: must be >= 1")
+    if run_timeout is not None and not run_timeout > 0:
+        raise ScenarioError(f"--run-timeout = {run_timeout}: must be > 0")
     settings = SweepSettings(
         scenario.name,
         int(seed),
         float(scenario.duration if duration is None else duration),
         names,
     )
-    records = [] if path is None else _read_records(path, settings)
-    done = {(r["run"], r["design"]) for r in records}
-    tasks = [
-        (run, name) for run in range(runs) for name in names if (run, name) not in done
-    ]
-    out = None
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        new_file = not path.exists() or path.stat().st_size == 0
-        cut_short = not new_file and not path.read_bytes().endswith(b"\n")
-        out = path.open("a")
-        if cut_short:  # a killed sweep's last line: start a new one
-            out.write("\n")
-        if new_file:
-            header = {"sweep": dataclasses.asdict(settings)}
-            header["sweep"]["designs"] = list(names)
-            out.write(json.dumps(header) + "\n")
-            out.flush()
+    if progress is None:
+        observer = SweepProgress()
+    elif callable(getattr(progress, "finished", None)):  # SweepProgress's methods
+        observer = progress
+    else:
+        observer = _Finished(progress)
+    out = None if path is None else SweepFile(path, sweep_header(scenario, settings))
+    records = [] if out is None else out.read()
+    done = {Task(r["run"], r["design"]) for r in records}
+    every = [Task(run, name) for run in range(runs) for name in names]
+    tasks = [task for task in every if task not in done]
+    observer.started(len(every) - len(tasks), len(tasks))
 
     def keep(record: dict) -> None:
+        task = Task(record["run"], record["design"])
+        if task in done:  # e.g. a cluster that ran a task twice: kept once
+            return
+        done.add(task)
         records.append(record)
         if out is not None:
-            out.write(json.dumps(record) + "\n")
-            out.flush()
-        if progress is not None:
-            progress(record)
+            out.append(record)
+        observer.finished(record)
 
+    def call(task: Task):
+        return run_one, (scenario, settings, task.run, task.design, run_timeout)
+
+    pool = as_pool(executor) if tasks else None  # all on disk: no workers
+    not_run: dict[Task, str] = {}
     try:
-        if executor is None:
-            for run, name in tasks:
-                keep(run_one(scenario, settings, run, name))
+        if pool is not None:
+            pool.start()
+        if out is not None:
+            out.open()
+        if pool is None:
+            for task in tasks:
+                keep(run_one(*call(task)[1]))
         else:
-            futures = {
-                executor.submit(run_one, scenario, settings, run, name): (run, name)
-                for run, name in tasks
-            }
-            for future in as_completed(futures):
-                run, name = futures[future]
-                try:
-                    keep(future.result())
-                except Exception as error:  # the worker itself died
-                    keep({"run": run, "design": name, "error": f"worker: {error!r}"})
+            not_run = run_tasks(pool, tasks, call, keep, observer.notice)
     finally:
         if out is not None:
             out.close()
+        if pool is not None:
+            pool.close()
     wanted = set(names)
-    return sorted(
+    ran = sorted(
         (r for r in records if r["run"] < runs and r["design"] in wanted),
         key=lambda r: (r["run"], names.index(r["design"])),
     )
-
-
-@dataclasses.dataclass
-class DesignSummary:
-    """Per design over a sweep's runs.
-
-    ``failures``: runs that could not be set up (no report) or whose
-    simulation failed (status 'failed'); their reasons are in the records.
-
-    ``violation_rate``: the fraction of reported runs with |e_i| ≥ Δ_i at
-    some time; ``worst_max_abs_e_over_delta``: the largest max |e_i|/Δ_i
-    over them; ``vdot_nonpositive_fraction``: the fraction of reported runs
-    with max V̇ ≤ 0 (None for a design without a Lyapunov function).
-    """
-
-    design: str
-    runs: int
-    failures: int
-    violation_rate: float | None
-    worst_max_abs_e_over_delta: float | None
-    vdot_nonpositive_fraction: float | None
-
-
-def summarize(records: list[dict], designs: Iterable[str]) -> list[DesignSummary]:
-    """One :class:`DesignSummary` per design, in the order of ``designs``."""
-    summaries = []
-    for name in designs:
-        mine = [r for r in records if r["design"] == name]
-        reports = [r["report"] for r in mine if "report" in r]
-        vdots = [r["max_Vdot"] for r in reports if r["max_Vdot"] is not None]
-        summaries.append(
-            DesignSummary(
-                design=name,
-                runs=len(mine),
-                failures=len(mine)
-                - len(reports)
-                + sum(r["status"] == "failed" for r in reports),
-                violation_rate=float(np.mean([r["violated"] for r in reports]))
-                if reports
-                else None,
-                worst_max_abs_e_over_delta=max(
-                    max(r["max_abs_e_over_delta"]) for r in reports
-                )
-                if reports
-                else None,
-                vdot_nonpositive_fraction=float(
-                    np.mean([v <= VDOT_SLACK for v in vdots])
-                )
-                if vdots
-                else None,
-            )
-        )
-    return summaries
+    if not_run:
+        raise SweepIncompleteError(ran, not_run)
+    return ran

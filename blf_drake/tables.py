@@ -199,20 +199,41 @@ def format_period_table(searches) -> str:
 
 
 def format_sweep_table(summaries) -> str:
-    """One row per design: runs, failures, violation rate, worst |e|/Δ, V̇ ≤ 0."""
+    """One row per design: runs, failures, runs that left the bound, the worst
+    max |e_i|/Δ_i, V̇ ≤ 0; then the same split by whether the theorem's
+    conditions held on the run (``held:``, ``not held:``; ``-``: a design
+    without the theorem).
 
-    def share(value):
-        return "-" if value is None else f"{value:.0%}"
+    Counts are shown with their share, which never rounds a count above zero
+    to 0 % (nor one short of all to 100 %); a ratio below 1 is never shown
+    as 1 (:func:`blf_drake.sweep_summary.ratio_text`).
+    """
+    from blf_drake.sweep_summary import count_text, ratio_text  # (imports us)
 
-    header = [["design", "runs", "failed", "violated", "worst max |e_i|/Δ_i", "V̇ ≤ 0"]]
+    def split(group) -> list[str]:
+        if group is None:
+            return ["-", "-", "-"]
+        return [
+            str(group.runs),
+            count_text(group.violations, group.runs),
+            ratio_text(group.worst),
+        ]
+
+    overall = [["design", "runs", "failed", "left the", "worst max", "V̇ ≤ 0"]]
+    overall.append(["", "", "", "bound", "|e_i|/Δ_i", ""])
+    conditions = [["held:", "", "", "not held:", "", ""]]
+    conditions.append(["runs", "left", "worst"] * 2)
+    header = [[*a, *b] for a, b in zip(overall, conditions, strict=True)]
     rows = [
         [
             s.design,
             str(s.runs),
             str(s.failures),
-            share(s.violation_rate),
-            _scalar(s.worst_max_abs_e_over_delta),
-            share(s.vdot_nonpositive_fraction),
+            count_text(s.violations, s.reported),
+            ratio_text(s.worst_max_abs_e_over_delta),
+            count_text(s.vdot_nonpositive, s.vdot_runs),
+            *split(s.held),
+            *split(s.not_held),
         ]
         for s in summaries
     ]

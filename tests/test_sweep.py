@@ -22,7 +22,8 @@ from blf_drake.scenario import (
     report_design,
     run_design,
 )
-from blf_drake.sweep import draw_run, run_sweep, summarize
+from blf_drake.sweep import draw_run, run_sweep
+from blf_drake.sweep_summary import summarize
 
 DURATION = 0.3
 DESIGNS = ("tan", "idc_nominal")
@@ -86,7 +87,10 @@ def test_same_records_whichever_executor(serial):
 
 
 def test_dask_executor(serial):
-    distributed = pytest.importorskip("distributed")  # the optional 'cluster' extra
+    """Dask's threads (the test extra installs it; a LocalCluster of worker
+    processes is tested in test_sweep_cluster.py)."""
+    import distributed
+
     with distributed.Client(processes=False, n_workers=1) as client:
         records = sweep(client.get_executor())
     assert without_timing(records) == without_timing(serial)
@@ -103,14 +107,17 @@ def test_sweep_file_is_resumed_not_redone(tmp_path, serial, monkeypatch):
     real_run_one = sweep_module.run_one
 
     def counting(*args):
-        calls.append(args[2:])
+        calls.append(args[2:4])
         return real_run_one(*args)
 
     monkeypatch.setattr(sweep_module, "run_one", counting)
     records = sweep(path=path, runs=3)
     assert calls == [(2, "tan"), (2, "idc_nominal")]
     assert without_timing(records) == without_timing(serial)
-    with pytest.raises(ScenarioError, match=r"holds another sweep"):
+    # The line cut short is gone: the file is valid JSON lines again.
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    assert without_timing(lines[1:]) == without_timing(serial)
+    with pytest.raises(ScenarioError, match=r"holds another experiment \(seed: 7"):
         run_sweep(load_scenario("compare"), 3, seed=8, duration=DURATION, path=path)
 
 
@@ -151,7 +158,7 @@ def test_sweep_command_line(tmp_path, capsys):
     argv += ["--designs", "idc_exact", "--json", str(path)]
     assert main(argv) == 0
     out = capsys.readouterr().out
-    assert "idc_exact" in out and "violated" in out
+    assert "idc_exact" in out and "left the" in out
     assert len(path.read_text().splitlines()) == 3
     assert main(["sweep", "compare", "--runs", "0"]) == 2
     assert "--runs = 0: must be >= 1" in capsys.readouterr().err

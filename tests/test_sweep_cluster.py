@@ -1,0 +1,370 @@
+"""Sweeps on local processes and a real Dask LocalCluster: the same records as
+a serial sweep; a worker killed mid-sweep loses no run and writes none twice;
+a failure of the machinery is retried, then reported (status 1), never
+recorded as a result; Ctrl-C stops a sweep (status 130) and no worker
+outlives the sweep however it ends.
+
+The paper scenario for 0.4 s and few runs keep each sweep to seconds on a
+2-core machine; nothing here asserts a time, only that things end.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import distributed
+import psutil
+import pytest
+
+from blf_drake import sweep as sweep_module
+from blf_drake import sweep_cluster, sweep_tasks
+from blf_drake.cli import main
+from blf_drake.scenario import ScenarioError, load_scenario
+from blf_drake.sweep import SweepIncompleteError, Task, run_sweep
+from blf_drake.sweep_cluster import (
+    DaskPool,
+    ProcessPool,
+    SchedulerSpec,
+    parse_scheduler,
+)
+from blf_drake.sweep_tasks import deadline
+
+DURATION = 0.4
+DESIGNS = ("tan", "const")
+RUNS = 3
+SEED = 5
+
+
+def without_timing(records):
+    """Records minus what depends on the machine (wall time)."""
+    out = []
+    for record in json.loads(json.dumps(records)):
+        record.get("report", {}).pop("wall_time_s", None)
+        out.append(record)
+    return out
+
+
+def file_records(path):
+    """Every record line of a sweep file (each line must be JSON)."""
+    lines = path.read_text().splitlines()
+    assert "sweep" in json.loads(lines[0])
+    return [json.loads(line) for line in lines[1:]]
+
+
+def by_task(records):
+    return sorted(without_timing(records), key=lambda r: (r["run"], r["design"]))
+
+
+def sweep(executor=None, path=None, **options):
+    return run_sweep(
+        load_scenario("paper"),
+        RUNS,
+        seed=SEED,
+        duration=DURATION,
+        designs=DESIGNS,
+        executor=executor,
+        path=path,
+        **options,
+    )
+
+
+@pytest.fixture(scope="module")
+def serial():
+    return sweep()
+
+
+class KillOnce:
+    """Progress that kills one worker (its pid from ``pick()``) when the first
+    run finishes, while others are still queued."""
+
+    def __init__(self, pick):
+        self.pick, self.killed = pick, None
+
+    def started(self, on_disk, to_run):
+        pass
+
+    def notice(self, text):
+        pass
+
+    def finished(self, record):
+        if self.killed is None:
+            self.killed = self.pick()
+            os.kill(self.killed, signal.SIGKILL)
+
+
+def assert_whole_and_once(path, serial):
+    records = file_records(path)
+    tasks = [(r["run"], r["design"]) for r in records]
+    assert len(tasks) == len(set(tasks)) == RUNS * len(DESIGNS)  # none twice
+    assert by_task(records) == by_task(serial)
+
+
+# ------------------------------------------------------------ Dask cluster
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """A real LocalCluster of 2 worker processes (closed cleanly after)."""
+    with (
+        distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        ) as local,
+        distributed.Client(local) as client,
+    ):
+        yield local, client
+
+
+def test_local_cluster_from_the_command_line_gives_the_serial_records(
+    tmp_path, serial, capsys
+):
+    path, figures = tmp_path / "runs.jsonl", tmp_path / "figures"
+    argv = ["sweep", "paper", "--runs", str(RUNS), "--seed", str(SEED)]
+    argv += ["--duration", str(DURATION), "--designs", *DESIGNS]
+    argv += ["--scheduler", "local:2", "--json", str(path), "--plots", str(figures)]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "on a local Dask cluster of 2 worker processes" in out
+    assert "paper's claim: tan never leaves the bound" in out
+    assert_whole_and_once(path, serial)
+    assert f"wrote {figures / 'sweep_ecdf.png'}" in out
+    assert sorted(p.name for p in figures.iterdir()) == [
+        "sweep_ecdf.png",
+        "sweep_ecdf_conditions.png",
+        "sweep_ratio_scale.png",
+    ]
+
+
+def test_a_dask_worker_killed_mid_sweep_loses_no_run(tmp_path, serial, cluster):
+    local, client = cluster
+
+    def busy_worker() -> int:
+        pids = client.run(os.getpid)
+        processing = client.processing()
+        address = max(pids, key=lambda a: len(processing.get(a, ())))
+        return pids[address]
+
+    path = tmp_path / "runs.jsonl"
+    killer = KillOnce(busy_worker)
+    pool = DaskPool(SchedulerSpec(address=local.scheduler_address))
+    records = sweep(pool, path, progress=killer)
+    assert killer.killed is not None and not psutil.pid_exists(killer.killed)
+    assert by_task(records) == by_task(serial)
+    assert_whole_and_once(path, serial)
+
+
+def test_the_in_process_dask_executor_gives_the_serial_records(serial, cluster):
+    _, client = cluster
+    records = sweep(client.get_executor(pure=False))
+    assert without_timing(records) == without_timing(serial)
+
+
+def test_an_unreachable_scheduler_is_one_line_before_any_run(
+    tmp_path, capsys, monkeypatch
+):
+    with socket.socket() as probe:  # a port nobody listens on
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    monkeypatch.setattr(sweep_cluster, "CONNECT_TIMEOUT_S", 1.0)
+    path = tmp_path / "runs.jsonl"
+    argv = ["sweep", "paper", "--runs", "2", "--duration", str(DURATION)]
+    argv += ["--scheduler", f"tcp://127.0.0.1:{port}", "--json", str(path)]
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.splitlines()) == 1
+    assert f"--scheduler tcp://127.0.0.1:{port}: Timed out trying to connect" in err
+    assert not path.exists()  # nothing started, nothing written
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("local:3", SchedulerSpec(local_workers=3)),
+        ("tcp://10.0.0.5:8786", SchedulerSpec(address="tcp://10.0.0.5:8786")),
+        ("scheduler.lab:8786", SchedulerSpec(address="tcp://scheduler.lab:8786")),
+    ],
+)
+def test_the_two_forms_of_scheduler(text, expected):
+    assert parse_scheduler(text) == expected
+
+
+# ------------------------------------------------------ local process pool
+
+
+def test_a_pool_worker_killed_mid_sweep_loses_no_run(tmp_path, serial):
+    path = tmp_path / "runs.jsonl"
+    pool = ProcessPool(2)
+    killer = KillOnce(lambda: pool.worker_pids()[0])
+    records = sweep(pool, path, progress=killer)
+    assert killer.killed is not None
+    assert by_task(records) == by_task(serial)
+    assert_whole_and_once(path, serial)
+
+
+REAL_RUN_ONE = sweep_module.run_one
+
+
+def dies_on_run_1_tan(scenario, settings, run, design, run_timeout=None):
+    """A task that kills its worker process (as a crash in Drake would)."""
+    if (run, design) == (1, "tan"):
+        os._exit(3)
+    return REAL_RUN_ONE(scenario, settings, run, design, run_timeout)
+
+
+def test_what_the_machinery_cannot_run_is_reported_and_resumed(
+    tmp_path, serial, monkeypatch, capsys
+):
+    """The task that kills its worker every time is retried alone, then
+    reported (status 1); no error record is written for it, the others all
+    run, and a resume runs it."""
+    monkeypatch.setattr(sweep_module, "run_one", dies_on_run_1_tan)
+    path = tmp_path / "runs.jsonl"
+    with pytest.raises(SweepIncompleteError) as failure:
+        sweep(ProcessPool(2), path)
+    assert list(failure.value.not_run) == [Task(1, "tan")]
+    assert "BrokenProcessPool" in failure.value.not_run[Task(1, "tan")]
+    written = file_records(path)
+    assert all("error" not in r for r in written)
+    assert sorted((r["run"], r["design"]) for r in written) == sorted(
+        (run, d) for run in range(RUNS) for d in DESIGNS if (run, d) != (1, "tan")
+    )
+    calls = []
+    monkeypatch.setattr(
+        sweep_module,
+        "run_one",
+        lambda *args: calls.append(args[2:4]) or REAL_RUN_ONE(*args),
+    )
+    records = sweep(None, path)
+    assert calls == [(1, "tan")]
+    assert without_timing(records) == without_timing(serial)
+
+
+def test_the_command_line_exits_1_for_runs_not_run(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(sweep_module, "run_one", dies_on_run_1_tan)
+    argv = ["sweep", "paper", "--runs", "2", "--duration", str(DURATION)]
+    argv += ["--designs", "tan", "--workers", "2"]
+    assert main(argv) == 1
+    out = capsys.readouterr().out
+    assert "not run: 1 simulations" in out and "run 1 tan: BrokenProcessPool" in out
+
+
+# ------------------------------------------------------------ run timeout
+
+
+def test_a_run_past_its_timeout_is_a_record_with_its_reason(tmp_path, capsys):
+    path = tmp_path / "runs.jsonl"
+    argv = ["sweep", "paper", "--runs", "2", "--designs", "tan", "--workers", "2"]
+    argv += ["--run-timeout", "0.5", "--json", str(path)]  # a 20 s run: > 0.5 s
+    assert main(argv) == 1
+    records = file_records(path)
+    assert len(records) == 2
+    assert all(
+        r["error"] == "timed out: still running after the 0.5 s limit" for r in records
+    )
+    assert "run 0 tan: failed: timed out" in capsys.readouterr().out
+
+
+def test_deadline_is_disarmed_on_leaving_its_block():
+    with deadline(0.05):
+        pass
+    time.sleep(0.2)  # nothing arrives later
+    with pytest.raises(sweep_tasks.RunTimeout), deadline(0.05):
+        while True:
+            time.sleep(0.01)
+
+
+# ----------------------------------------------------------- bad input
+
+
+@pytest.mark.parametrize(
+    "extra, expected",
+    [
+        (["--runs", "0"], "--runs = 0: must be >= 1"),
+        (["--runs", "2", "--workers", "0"], "--workers = 0: must be >= 1"),
+        (["--runs", "2", "--scheduler", "somewhere"], "--scheduler somewhere: give"),
+        (["--runs", "2", "--scheduler", "local:0"], "local:W needs a whole number"),
+        (["--runs", "2", "--scheduler", "local:two"], "local:W needs a whole number"),
+        (
+            ["--runs", "2", "--workers", "2", "--scheduler", "local:2"],
+            "--workers with --scheduler: give one",
+        ),
+        (["--runs", "2", "--run-timeout", "0"], "--run-timeout = 0.0: must be > 0"),
+    ],
+)
+def test_bad_sweep_arguments_are_one_line_and_status_2(capsys, extra, expected):
+    assert main(["sweep", "paper", *extra]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.splitlines()) == 1 and expected in err
+
+
+def test_a_bad_scheduler_is_refused_by_the_library_too():
+    with pytest.raises(ScenarioError, match=r"--scheduler tcp://: give"):
+        parse_scheduler("tcp://")
+
+
+# ---------------------------------------- Ctrl-C, and a killed main process
+
+
+def start_sweep(path, pool_options, runs=12):
+    """A sweep in its own process group (as a terminal runs it); returns the
+    process once the first run is on disk, and its worker processes then."""
+    command = [sys.executable, "-m", "blf_drake", "sweep", "paper", "--designs"]
+    command += ["tan", "--runs", str(runs), "--duration", str(DURATION)]
+    command += [*pool_options, "--json", str(path)]
+    process = subprocess.Popen(
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    while not path.exists() or len(path.read_text().splitlines()) < 2:
+        assert process.poll() is None, process.communicate()
+        time.sleep(0.05)
+    return process, psutil.Process(process.pid).children(recursive=True)
+
+
+POOLS = {
+    "process pool": ["--workers", "2"],
+    "local cluster": ["--scheduler", "local:2"],
+}
+
+
+def assert_no_orphans(workers):
+    _, alive = psutil.wait_procs(workers, timeout=30)
+    for process in alive:
+        process.kill()
+    assert alive == []
+
+
+@pytest.mark.parametrize("pool", [*POOLS, "here"])
+def test_ctrl_c_cancels_the_queue_keeps_the_runs_and_exits_130(tmp_path, pool):
+    path = tmp_path / "runs.jsonl"
+    process, workers = start_sweep(path, POOLS.get(pool, []))
+    assert workers or pool == "here"
+    os.killpg(process.pid, signal.SIGINT)  # a terminal's Ctrl-C: the group
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert "interrupted:" in err and "Traceback" not in err, err
+    records = file_records(path)  # every line whole
+    assert 1 <= len(records) < 12  # the queue was cancelled
+    assert_no_orphans(workers)
+
+
+@pytest.mark.parametrize("pool", POOLS)
+def test_a_killed_sweep_leaves_no_worker_behind(tmp_path, pool):
+    path = tmp_path / "runs.jsonl"
+    process, workers = start_sweep(path, POOLS[pool])
+    process.kill()  # SIGKILL: no cleanup runs in the main process
+    process.communicate(timeout=60)
+    assert_no_orphans(workers)
+    file_records(path)
