@@ -31,6 +31,7 @@ from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from blf_drake.design import add_design_arguments, design_command
 from blf_drake.scenario import (
     PreparedScenario,
     ScenarioError,
@@ -56,9 +57,10 @@ exit status:
      left its bound is a result, not a failure
   1  a barrier design did not end ok (barrier_crossed, failed), or a
      simulation failed (max-period: in the run without sampling, T = 0;
-     sweep: in any run)
+     sweep: in any run, or runs the machinery could not run, listed)
   2  bad input (arguments, scenario, output paths): one line on stderr,
      nothing simulated
+  130  interrupted (Ctrl-C): a sweep keeps every finished run on disk
 
 statuses of a run: ok; constraint_violated (a design without a barrier left
 |e_i| < Δ_i and ran on); barrier_crossed (a barrier design reached Δ_i and
@@ -245,6 +247,21 @@ def _arguments(argv) -> argparse.Namespace:
         metavar="DESIGN",
         help="only these designs (default: all)",
     )
+    design = commands.add_parser(
+        "design",
+        help="choose the barrier gains and kn from the theorem's conditions",
+        description=_wrap(
+            "Chooses, for log and tan, the barrier gains k_i (so Ke(0)) and kn "
+            "that satisfy the theorem's gain condition with a margin while "
+            "making the closed loop as slow as the scenario's alpha and Kr "
+            "allow; prints the chosen gains, beta, every condition's margin, "
+            "the fastest rate, RK2's largest stable step, the predicted largest "
+            "sample period, the certified bound and the peak torque, beside the "
+            "scenario's own gains judged the same way."
+        ),
+        **common,
+    )
+    add_design_arguments(design)
     return parser.parse_args(argv)
 
 
@@ -622,6 +639,8 @@ def main(argv=None) -> int:
             return max_period(args)
         if args.command == "sweep":
             return sweep(args)
+        if args.command == "design":
+            return design_command(args)
         return run(args)
     except ScenarioError as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)
