@@ -3,7 +3,10 @@ one table build and one controller evaluation cost.
 
 - :func:`bench_regressor`: µs per sample of each way to get Y, and of the
   table lookup the controller uses, against one inverse-dynamics evaluation
-  (set q, v; force elements; ``CalcInverseDynamics``) on the same states.
+  (set q, v; force elements; ``CalcInverseDynamics``) on the same states:
+  ``online`` is what ``JointTorqueRegressor.calc`` takes for one sample
+  (spatial Newton–Euler, the scenario's base columns), ``autodiff_*`` the
+  AutoDiff reference, ``batched_*`` the table builder's per-sample cost.
 - :func:`bench_yd_table`: time to build the table for 10 s at 1 ms, per arm.
 - :func:`bench_scaling`: random revolute arms of 2 to 14 joints, cost of
   one controller evaluation (τ and θ̂' at a fixed context, table mode) and
@@ -78,13 +81,16 @@ def bench_regressor(
         batched_base = BatchedJointTorqueRegressor(base)
         variants = {
             "inverse_dynamics": partial(_per_call_us, _inverse_dynamics(plant), states),
-            "autodiff_full": partial(_per_call_us, full.calc, states),
-            "autodiff_base": partial(_per_call_us, base.calc, states),
+            "online": partial(_per_call_us, base.calc, states),
+            "online_full": partial(_per_call_us, full.calc, states),
+            "autodiff_full": partial(_per_call_us, full.calc_autodiff, states),
+            "autodiff_base": partial(_per_call_us, base.calc_autodiff, states),
             "batched_full": partial(_batch_us, batched_full, q, v, vd),
             "batched_base": partial(_batch_us, batched_base, q, v, vd),
             "table_lookup": partial(_per_call_us, table, [(t,) for t in times]),
         }
         num_parameters = {
+            "online_full": full.num_parameters,
             "autodiff_full": full.num_parameters,
             "batched_full": full.num_parameters,
             "table_lookup": table.shape[1],
@@ -235,7 +241,8 @@ def bench_scaling(evaluations: int, repetitions: int) -> list[dict]:
                 _controller_eval_us, controller, trajectory, times
             ),
             "table_lookup_us": partial(_per_call_us, table, [(t,) for t in times]),
-            "autodiff_base_us": partial(_per_call_us, regressor.calc, states),
+            "online_base_us": partial(_per_call_us, regressor.calc, states),
+            "autodiff_base_us": partial(_per_call_us, regressor.calc_autodiff, states),
             "batched_base_us": partial(
                 _batch_us, BatchedJointTorqueRegressor(regressor), q, v, vd
             ),

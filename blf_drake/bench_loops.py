@@ -5,7 +5,10 @@ Each arm runs its scenario's trajectory under (a) this project's controller
 :class:`~blf_drake.desired_regressor.DesiredRegressorTable`, no loggers),
 (b) Drake's C++ ``InverseDynamicsController`` on an exact copy of the plant
 (kp = 100, kd = 20, ki = 0, qd'' fed forward from the same
-``DesiredTrajectorySource``) and (c) the plant alone at zero torque, under
+``DesiredTrajectorySource``), (c) the plant alone at zero torque and (d) the
+Python floor: :class:`PythonFloorController`, the cheapest controller
+written in Python with the same ports (it reads its three inputs, so the
+trajectory source runs as in (a) and (b), and writes a constant τ), under
 each of :data:`INTEGRATORS`. One row per arm and integrator compares their
 wall times, integrator steps and derivative evaluations, and says whether
 run (a) is a valid timing: a run that ended past the barrier (or not
@@ -22,12 +25,14 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.controllers import InverseDynamicsController
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 from blf_drake.arms import ArmSource, add_arm
+from blf_drake.controller import DeclareControllerInputPorts
 from blf_drake.desired_regressor import DesiredRegressorTable
-from blf_drake.diagram import ClosedLoop, MakeArmPlant
+from blf_drake.diagram import ClosedLoop, ConnectClosedLoop, MakeArmPlant
+from blf_drake.dynamics import inverse_dynamics
 from blf_drake.scenario import PreparedScenario, build_loop
 from blf_drake.simulation import IntegratorSettings
 from blf_drake.trajectories import DesiredTrajectory, DesiredTrajectorySource
@@ -77,6 +82,66 @@ def make_drake_idc_loop(
     _check_identity_actuation(plant)
     builder.Connect(idc.get_output_port_control(), plant.get_actuation_input_port())
     return builder.Build(), plant
+
+
+class PythonFloorController(LeafSystem):
+    """The cheapest Python controller in the loop: reads its inputs, writes τ0.
+
+    .. pydrake_system::
+
+        name: PythonFloorController
+        input_ports:
+        - estimated_state
+        - desired_state
+        - desired_acceleration
+        output_ports:
+        - generalized_force
+
+    ``generalized_force`` is the constant ``tau``; the three inputs are
+    evaluated first, as any controller must, so that what feeds them runs.
+    What a Python controller costs beyond this is its own work.
+    """
+
+    def __init__(self, tau: np.ndarray):
+        super().__init__()
+        tau = np.asarray(tau, dtype=float).copy()
+        inputs = DeclareControllerInputPorts(self, tau.size)
+
+        def calc(context, output):
+            for port in inputs:
+                port.Eval(context)
+            output.SetFromVector(tau)
+
+        self.DeclareVectorOutputPort(
+            "generalized_force",
+            BasicVector(tau.size),
+            calc,
+            prerequisites_of_calc={port.ticket() for port in inputs},
+        )
+
+
+def make_python_floor_loop(
+    arm: str | ArmSource, trajectory: DesiredTrajectory, q0: np.ndarray
+) -> tuple[Diagram, MultibodyPlant]:
+    """The arm under :class:`PythonFloorController` holding τ = G(q0), the
+    gravity torque of the initial pose (the arm stays near it)."""
+    builder = DiagramBuilder()
+    plant = MakeArmPlant(builder, arm)
+    n = plant.num_velocities()
+    gravity = inverse_dynamics(
+        plant, plant.CreateDefaultContext(), q0, np.zeros(n), np.zeros(n)
+    )
+    loop = ConnectClosedLoop(
+        builder,
+        plant,
+        PythonFloorController(gravity),
+        trajectory,
+        log_period=None,
+        name="python_floor",
+        Delta=np.full(n, np.inf),
+        stop_at_barrier=False,
+    )
+    return loop.diagram, plant
 
 
 def make_plant_only(arm: str | ArmSource) -> tuple[Diagram, MultibodyPlant]:
@@ -160,7 +225,7 @@ def bench_closed_loop(
     duration: float,
     repetitions: int,
 ) -> list[dict]:
-    """One row per arm and integrator: (a), (b), (c) side by side."""
+    """One row per arm and integrator: (a), (b), (c), (d) side by side."""
     rows = []
     for arm, prepared in scenarios.items():
         source = prepared.scenario.arm_source()
@@ -171,6 +236,9 @@ def bench_closed_loop(
             "this": (loop.diagram, loop.plant),
             "drake_idc": make_drake_idc_loop(source, prepared.trajectory),
             "plant_only": make_plant_only(source),
+            "python_floor": make_python_floor_loop(
+                source, prepared.trajectory, prepared.q0
+            ),
         }
         for integrator_name, integrator in INTEGRATORS.items():
             runs = {case: [] for case in cases}
@@ -209,8 +277,11 @@ def _compare(runs: dict[str, list[dict]], duration: float) -> dict:
         "wall_s_this": wall["this"],
         "wall_s_drake_idc": wall["drake_idc"],
         "wall_s_plant_only": wall["plant_only"],
+        "wall_s_python_floor": wall["python_floor"],
         "ratio_to_drake_idc": wall["this"] / wall["drake_idc"],
         "ratio_to_plant_only": wall["this"] / wall["plant_only"],
+        "ratio_to_python_floor": wall["this"] / wall["python_floor"],
+        "python_floor_ratio_to_drake_idc": wall["python_floor"] / wall["drake_idc"],
         "realtime_factor": duration / wall["this"],
         "realtime_factor_drake_idc": duration / wall["drake_idc"],
     }
@@ -227,5 +298,13 @@ def _compare(runs: dict[str, list[dict]], duration: float) -> dict:
     )
     row["cost_per_evaluation_ratio_to_drake_idc"] = (
         row["us_per_derivative_this"] / row["us_per_derivative_drake_idc"]
+    )
+    # The floor's steps may differ under error control (it does not track):
+    # per evaluation is the comparison that holds whatever the steps.
+    row["cost_per_evaluation_ratio_to_python_floor"] = (
+        row["us_per_derivative_this"] / row["us_per_derivative_python_floor"]
+    )
+    row["us_per_derivative_above_python_floor"] = (
+        row["us_per_derivative_this"] - row["us_per_derivative_python_floor"]
     )
     return row

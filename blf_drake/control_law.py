@@ -13,6 +13,7 @@ with α, Kr, Γ positive diagonal (stored as their diagonals), kn > 0 and
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -72,6 +73,21 @@ class ControlGains:
             )
             set_field(self, name, (float(value[0]), float(value[1])))
 
+    @functools.cached_property
+    def constant_damping(self) -> np.ndarray | None:
+        """Kr + kn ρ1² + ρ2 where neither ρ grows with ‖e‖ (both c1 = 0): the
+        gain on r in τ is then a constant, computed once (None otherwise).
+
+        Not a field: computed on first use and kept with the instance (the
+        gains are frozen), so equality and ``dataclasses.replace`` ignore it.
+        """
+        if self.rho1[1] != 0.0 or self.rho2[1] != 0.0:
+            return None
+        # robust_gain's own expression at ‖e‖ = 0: c0 + 0 s = c0 for any s.
+        damping = self.Kr + (self.kn * rho(self.rho1, 0.0) ** 2 + rho(self.rho2, 0.0))
+        damping.setflags(write=False)  # shared by every call
+        return damping
+
 
 def tracking_error(qd: np.ndarray, q: np.ndarray) -> np.ndarray:
     """e = qd − q, eq. (12)."""
@@ -94,6 +110,14 @@ def robust_gain(gains: ControlGains, e: np.ndarray) -> float:
     return gains.kn * rho(gains.rho1, s) ** 2 + rho(gains.rho2, s)
 
 
+def damping_gain(gains: ControlGains, e: np.ndarray) -> np.ndarray:
+    """Kr + kn ρ1(‖e‖)² + ρ2(‖e‖): the diagonal gain on r in τ, eqs. (18), (19)."""
+    constant = gains.constant_damping
+    if constant is not None:
+        return constant
+    return gains.Kr + robust_gain(gains, e)
+
+
 def control_torque(
     gains: ControlGains,
     Yd: np.ndarray,
@@ -103,12 +127,18 @@ def control_torque(
     Ke: np.ndarray,
 ) -> np.ndarray:
     """τ = Yd θ̂ + Kr r + Ke(e) e + (kn ρ1² + ρ2) r, eqs. (18) and (19)."""
-    return Yd @ theta_hat + (gains.Kr + robust_gain(gains, e)) * r + Ke * e
+    # Summed in place, in the order written: the same rounding, fewer arrays
+    # (and ndarray.dot: the same BLAS product as @, with less dispatch).
+    tau = Yd.dot(theta_hat)
+    damping = gains.constant_damping  # damping_gain, without its call
+    tau += (gains.Kr + robust_gain(gains, e) if damping is None else damping) * r
+    tau += Ke * e
+    return tau
 
 
 def parameter_rate(gains: ControlGains, Yd: np.ndarray, r: np.ndarray) -> np.ndarray:
     """θ̂' = Γ Ydᵀ r, eq. (20)."""
-    return gains.Gamma * (Yd.T @ r)
+    return gains.Gamma * r.dot(Yd)  # rᵀ Yd = (Ydᵀ r)ᵀ, without the transpose
 
 
 def gain_condition_margin(gains: ControlGains, Ke: np.ndarray) -> float:

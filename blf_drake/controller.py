@@ -51,6 +51,17 @@ class TrueModel:
             else check_vector("theta", theta, regressor.num_parameters, positive=False)
         )
 
+    @property
+    def true_arm_plant(self) -> MultibodyPlant:
+        """The plant whose context :attr:`true_arm_context` is."""
+        return self._plant
+
+    @property
+    def true_arm_context(self) -> Context:
+        """The context of the plant that holds the true arm's parameters
+        (the analysis reads it; its state is overwritten per evaluation)."""
+        return self._plant_context
+
     def SetTrueParameters(self, plant_context: Context) -> None:
         """Copies the true arm's parameters from ``plant_context`` (of the same
         plant); θ is re-read from them, θ = regressor.parameters(context)."""
@@ -73,10 +84,16 @@ def DeclareControllerInputPorts(system: LeafSystem, n: int) -> tuple:
 
 @dataclasses.dataclass(slots=True)
 class _Signals:
-    """What τ and θ̂' share at one context (one cache entry)."""
+    """What τ and θ̂' share at one context (one cache entry).
 
-    q: np.ndarray
-    v: np.ndarray
+    ``x`` is the state (q, v) read; q and v are sliced from it only where
+    the analysis asks (τ and θ̂' do not). ``theta_hat`` is a read-only view
+    of the controller's continuous state: read the fields only while the
+    entry is up to date, i.e. right after evaluating it (as every reader
+    here does); a change of the state invalidates the entry.
+    """
+
+    x: np.ndarray
     e: np.ndarray
     e_dot: np.ndarray
     r: np.ndarray
@@ -84,6 +101,14 @@ class _Signals:
     theta_hat: np.ndarray
     tau: np.ndarray
     theta_hat_dot: np.ndarray
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.x[: len(self.e)]
+
+    @property
+    def v(self) -> np.ndarray:
+        return self.x[len(self.e) :]
 
 
 class ConstrainedAdaptiveController(TrueModel, LeafSystem):
@@ -175,12 +200,13 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
                 self._MakeValueProducer(self._CalcDesiredRegressor),
                 prerequisites_of_calc=desired,
             )
-            self._Yd = Yd_cache.Eval
+            self._eval_Yd = Yd_cache.Eval
             Yd_ticket = Yd_cache.ticket()
         else:
             # Known in advance: a lookup by time, cheap enough to do in place.
-            self._Yd = lambda context: desired_regressor(context.get_time())
+            self._eval_Yd = None
             Yd_ticket = self.time_ticket()
+        self._desired_regressor = desired_regressor
         self._signals_cache = self.DeclareCacheEntry(
             "control signals",
             self._MakeValueProducer(self._CalcSignals),
@@ -191,6 +217,8 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
                 self.xc_ticket(),
             },
         )
+        self._eval_signals = self._signals_cache.Eval  # bound once: hot
+        self._gain = design.gain
         signals = {self._signals_cache.ticket()}
 
         def vector_output(name, size, calc, prerequisites=signals):
@@ -201,7 +229,7 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
         vector_output(
             "generalized_force",
             n,
-            lambda c, out: out.SetFromVector(self._Signals(c).tau),
+            lambda c, out: out.SetFromVector(self._eval_signals(c).tau),
         )
         vector_output(
             "estimated_parameters",
@@ -250,11 +278,19 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
         return self._regressor
 
     @property
+    def desired_regressor(self) -> Callable[[float], np.ndarray] | None:
+        """The t ↦ Yd(t) given (e.g. a table), or None: Yd computed online."""
+        return self._desired_regressor
+
+    @property
     def theta(self) -> np.ndarray:
         """The true θ the analysis ports use (never used in τ)."""
         return self._theta.copy()
 
-    # Calculations.
+    # Calculations. τ and θ̂' are what every derivative evaluation of the
+    # closed loop costs: _CalcSignals reads each input once, takes (e, ė) in
+    # one subtraction and calls the law's functions directly (the bound
+    # methods and the table are looked up once, in the constructor).
     def _CalcDesiredRegressor(self, context: Context, value: AbstractValue) -> None:
         n = self._n
         xd = self._desired_state.Eval(context)
@@ -264,26 +300,30 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
     def _CalcSignals(self, context: Context, value: AbstractValue) -> None:
         n, gains = self._n, self._gains
         x = self._estimated_state.Eval(context)
-        xd = self._desired_state.Eval(context)
-        # qd'' enters τ only through Yd (its own cache, or the table).
-        Yd = self._Yd(context)
-        q, v = x[:n], x[n:]
-        e = tracking_error(xd[:n], q)
-        e_dot = tracking_error(xd[n:], v)
+        # (qd, qd') − (q, v) = (e, ė): eq. (12) and its derivative at once.
+        errors = tracking_error(self._desired_state.Eval(context), x)
+        e, e_dot = errors[:n], errors[n:]
         r = filtered_error(e, e_dot, gains.alpha)
-        Ke = self._design.gain(e)
-        theta_hat = context.get_continuous_state_vector().CopyToVector()
+        Ke = self._gain(e)
+        # A read-only view, not a copy (measured 2 % of an evaluation): any
+        # change of the state makes this entry out of date (see _Signals).
+        theta_hat = context.get_continuous_state_vector().value()
+        # qd'' enters τ only through Yd (its own cache, or the table).
+        Yd = (
+            self._desired_regressor(context.get_time())
+            if self._eval_Yd is None
+            else self._eval_Yd(context)
+        )
         value.set_value(
             _Signals(
-                q=q,
-                v=v,
-                e=e,
-                e_dot=e_dot,
-                r=r,
-                Ke=Ke,
-                theta_hat=theta_hat,
-                tau=control_torque(gains, Yd, theta_hat, e, r, Ke),
-                theta_hat_dot=parameter_rate(gains, Yd, r),
+                x,
+                e,
+                e_dot,
+                r,
+                Ke,
+                theta_hat,
+                control_torque(gains, Yd, theta_hat, e, r, Ke),
+                parameter_rate(gains, Yd, r),
             )
         )
 
@@ -291,9 +331,7 @@ class ConstrainedAdaptiveController(TrueModel, LeafSystem):
         return self._signals_cache.Eval(context)
 
     def DoCalcTimeDerivatives(self, context: Context, derivatives) -> None:
-        derivatives.get_mutable_vector().SetFromVector(
-            self._Signals(context).theta_hat_dot
-        )
+        derivatives.SetFromVector(self._eval_signals(context).theta_hat_dot)
 
     def CalcLyapunovValue(self, context: Context) -> float:
         """V = ½ rᵀ M(q) r + (barrier term) + ½ θ̃ᵀ Γ⁻¹ θ̃, eqs. (25), (34)."""

@@ -10,7 +10,8 @@ period (1 ms by default), fine enough for the metrics.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+import functools
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
@@ -80,7 +81,18 @@ def MakeArmPlant(builder: DiagramBuilder, arm: str | ArmSource) -> MultibodyPlan
 
 
 def MakeRegressor(plant: MultibodyPlant, kind: str):
-    """The regressor called ``kind``: 'paper', 'automatic' or 'automatic_base'."""
+    """The regressor called ``kind``: 'paper', 'automatic' or 'automatic_base'.
+
+    The same (plant, kind) gives the same object while it is among the few
+    most recent: building a JointTorqueRegressor (its AutoDiff plant, the
+    base parameters' search) costs 0.1 to 1 s for a 7-dof arm, and a run's
+    table and report ask for the scenario plant's again.
+    """
+    return _regressor(plant, kind)
+
+
+@functools.lru_cache(maxsize=4)
+def _regressor(plant: MultibodyPlant, kind: str):
     if kind == "paper":
         check_arm(plant, revolute_only=True)
         return regressor.TwoLinkPaperRegressor(plant)
@@ -103,6 +115,7 @@ def ConnectClosedLoop(
     Delta: np.ndarray | None = None,
     stop_at_barrier: bool | None = None,
     meshcat: Meshcat | None = None,
+    logged: Sequence[str] | None = None,
 ) -> ClosedLoop:
     """Adds the trajectory source and loggers, connects the loop, builds it.
 
@@ -111,6 +124,12 @@ def ConnectClosedLoop(
     baseline) must give them, and ``log_analysis`` only where it has the
     analysis ports. With ``meshcat`` the arm's illustration geometry is
     drawn there as it moves.
+
+    Logged every ``log_period``: the plant's ``state``, the
+    ``desired_state``, ``generalized_force`` and ``estimated_parameters``,
+    and with ``log_analysis`` the :data:`ANALYSIS_PORTS`; ``logged`` names
+    another selection of these (e.g. only ``state`` and
+    ``estimated_parameters``, to time a run against).
     """
     if isinstance(controller, ConstrainedAdaptiveController):
         design = controller.design
@@ -145,15 +164,24 @@ def ConnectClosedLoop(
 
     loggers: dict[str, VectorLogSink] = {}
     if log_period is not None:
-        logged = {
+        sources = {
             "state": plant.get_state_output_port(),
             "desired_state": source.GetOutputPort("desired_state"),
-            "generalized_force": controller.GetOutputPort("generalized_force"),
-            "estimated_parameters": controller.GetOutputPort("estimated_parameters"),
         }
-        if log_analysis:
-            logged.update({p: controller.GetOutputPort(p) for p in ANALYSIS_PORTS})
-        for signal, port in logged.items():
+        if logged is None:
+            logged = [
+                "state",
+                "desired_state",
+                "generalized_force",
+                "estimated_parameters",
+                *(ANALYSIS_PORTS if log_analysis else ()),
+            ]
+        for signal in logged:
+            port = (
+                sources[signal]
+                if signal in sources
+                else controller.GetOutputPort(signal)
+            )
             sink = builder.AddNamedSystem(
                 f"log_{signal}", VectorLogSink(port.size(), log_period)
             )
@@ -193,13 +221,16 @@ def MakeClosedLoop(
     log_analysis: bool = True,
     desired_regressor: Callable[[float], np.ndarray] | None = None,
     meshcat: Meshcat | None = None,
+    logged: Sequence[str] | None = None,
 ) -> ClosedLoop:
     """Builds the closed loop of the arm under the paper's controller.
 
     θ̂(0) is ``theta_hat0`` if given, else ``theta_hat0_scale`` times the
-    arm's true θ. ``log_period=None`` adds no loggers. ``desired_regressor``
-    (t ↦ Yd(t)) replaces the online Yd; see the controller. With ``meshcat``
-    the arm's visual shapes are drawn there as it moves.
+    arm's true θ. ``log_period=None`` adds no loggers; ``log_analysis`` and
+    ``logged`` choose what is logged (:func:`ConnectClosedLoop`).
+    ``desired_regressor`` (t ↦ Yd(t)) replaces the online Yd; see the
+    controller. With ``meshcat`` the arm's visual shapes are drawn there as
+    it moves.
     """
     builder = DiagramBuilder()
     plant = MakeArmPlant(builder, arm)
@@ -222,4 +253,5 @@ def MakeClosedLoop(
         log_period=log_period,
         log_analysis=log_analysis,
         meshcat=meshcat,
+        logged=logged,
     )

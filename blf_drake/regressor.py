@@ -33,7 +33,9 @@ from pydrake.multibody.tree import (
 from pydrake.systems.framework import Context
 
 from blf_drake.arms import check_arm
+from blf_drake.base_parameters import combination_name, find_base_parameters
 from blf_drake.dynamics import mass_matrix
+from blf_drake.newton_euler import NewtonEulerRegressor
 
 
 class TwoLinkPaperRegressor:
@@ -122,17 +124,6 @@ def _check_paper_rotor_inertia(plant: MultibodyPlant, plant_context: Context) ->
 # c = p_BoBcm_B and I_BBo_B its rotational inertia about the body origin Bo,
 # expressed in B: about Bo (not Bcm) the dynamics are linear in θ_B.
 _INERTIAL_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
-# Random states stacked to find the base parameters; the seed is fixed so that
-# the base set (and its names) is the same on every run.
-_BASE_SAMPLES = 300
-_BASE_SEED = 0
-# Singular values of the scaled W fall in two groups twelve orders apart:
-# rounding noise (1e-16 to 1e-14 of σ_max, more where scaling amplifies small
-# columns) and real ones (above 1e-2 of σ_max for the arms tested). √ε sits
-# in the middle of that gap, far from both.
-_RANK_RTOL = float(np.sqrt(np.finfo(float).eps))
-# β entries below this are rounding noise of dependencies that are exact.
-_BETA_ZERO = 1e-10
 
 
 class JointTorqueRegressor:
@@ -157,11 +148,15 @@ class JointTorqueRegressor:
 
     The parts come in the order of ``true_theta_scale``
     (:func:`blf_drake.faults.true_theta_parts`). Y = ∂τ/∂θ is exact at any
-    θ: the inertial columns are taken by AutoDiffXd through Drake's own
-    inverse dynamics (with damping and rotor inertias zeroed there), so no
-    kinematics is re-derived here; the damping columns are Y[i, d_i] = v_i
-    and the reflected-inertia columns Y[i, r_i] = vd_i, i the joint's
-    velocity index.
+    θ. :meth:`calc` evaluates it by spatial Newton–Euler
+    (:class:`blf_drake.newton_euler.NewtonEulerRegressor`, a few times one
+    inverse dynamics); :meth:`calc_autodiff` is the reference it is tested
+    against, independent of it: the inertial columns taken by AutoDiffXd
+    through Drake's own inverse dynamics (with damping and rotor inertias
+    zeroed there), so no kinematics is re-derived. The damping columns are
+    Y[i, d_i] = v_i and the reflected-inertia columns Y[i, r_i] = vd_i, i
+    the joint's velocity index. The base parameters below are found with
+    the AutoDiff path.
 
     With ``base=True`` the columns are reduced to a base (identifiable) set.
     W = [Y(x_1); …; Y(x_K)] stacked over K random states has rank r; a
@@ -245,15 +240,23 @@ class JointTorqueRegressor:
         self.rank_tolerance: float | None = None
         self.singular_values: np.ndarray | None = None
         if base:
-            self._columns, self._theta_map = self._find_base_parameters(p)
+            (
+                self._columns,
+                self._theta_map,
+                self.singular_values,
+                self.rank_tolerance,
+            ) = find_base_parameters(plant, self._calc_full, p)
             self.parameter_names = [
-                _combination_name(i, row, full_names)
+                combination_name(i, row, full_names)
                 for i, row in zip(self._columns, self._theta_map, strict=True)
             ]
         else:
             self._columns = np.arange(p)
             self._theta_map = np.eye(p)
             self.parameter_names = full_names
+        self._newton_euler = NewtonEulerRegressor(
+            plant, self._bodies, self._joints, self._columns
+        )
 
     @property
     def num_parameters(self) -> int:
@@ -275,28 +278,38 @@ class JointTorqueRegressor:
         return list(self._joints)
 
     @property
+    def actuators_of_joint(self) -> list[list]:
+        """Per joint of :attr:`joints`, the actuators that drive it."""
+        return [list(actuators) for actuators in self._actuators_of_joint]
+
+    @property
     def columns(self) -> np.ndarray:
         """Columns of the full regressor that this one keeps (all for full)."""
         return self._columns.copy()
 
     def calc(self, q: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
-        """Returns Y(q, v, vd), shape (n, num_parameters)."""
+        """Returns Y(q, v, vd), shape (n, num_parameters), by Newton–Euler."""
+        return self._newton_euler.calc(
+            np.asarray(q, dtype=float),
+            np.asarray(v, dtype=float),
+            np.asarray(vd, dtype=float),
+        )
+
+    def calc_autodiff(self, q: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
+        """Returns Y(q, v, vd) by AutoDiffXd through Drake's inverse dynamics:
+        the reference :meth:`calc` equals (to rounding), 10 to 40 times slower."""
         return self._calc_full(q, v, vd)[:, self._columns]
 
     def parameters(self, plant_context: Context) -> np.ndarray:
         """Returns the plant's θ (or θ_b = θ_I + β θ_D) read from ``plant_context``."""
         plant = self._plant
         plant.ValidateContext(plant_context)
-        theta = []
-        for body in self._bodies:
-            M_BBo_B = body.CalcSpatialInertiaInBodyFrame(plant_context)
-            I_BBo_B = M_BBo_B.CalcRotationalInertia()
-            m = M_BBo_B.get_mass()
-            theta += [m, *(m * M_BBo_B.get_com())]
-            theta += [*I_BBo_B.get_moments(), *I_BBo_B.get_products()]
+        theta = [
+            x for body in self._bodies for x in body_parameters(body, plant_context)
+        ]
         theta += [joint.GetDampingVector(plant_context)[0] for joint in self._joints]
         theta += [
-            sum(a.calc_reflected_inertia(plant_context) for a in actuators)
+            reflected_inertia(actuators, plant_context)
             for actuators in self._actuators_of_joint
         ]
         return self._theta_map @ np.array(theta)
@@ -352,95 +365,24 @@ class JointTorqueRegressor:
         Y_joints[self._velocities, k + np.arange(k)] = np.take(vd, self._velocities)
         return np.hstack([ExtractGradient(tau), Y_joints])
 
-    def _find_base_parameters(self, p: int) -> tuple[np.ndarray, np.ndarray]:
-        """Returns the independent columns I and the map θ ↦ θ_b = θ_I + β θ_D."""
-        plant = self._plant
-        rng = np.random.default_rng(_BASE_SEED)
-        # Joint limits where there are any, one turn otherwise.
-        lower = np.maximum(plant.GetPositionLowerLimits(), -np.pi)
-        upper = np.minimum(plant.GetPositionUpperLimits(), np.pi)
-        n = plant.num_velocities()
-        W = np.vstack(
-            [
-                self._calc_full(
-                    rng.uniform(lower, upper),
-                    rng.standard_normal(n),
-                    rng.standard_normal(n),
-                )
-                for _ in range(max(_BASE_SAMPLES, p))
-            ]
-        )
-        # Unit columns make the rank decision independent of units (kg, kg m,
-        # kg m², N m s). A column below the tolerance is structurally zero (the
-        # iiwa's link_2.mcz: a first moment along an axis through a fixed
-        # point): scaled up, its rounding noise would count as an independent
-        # direction, so it is zeroed instead.
-        scale = np.linalg.norm(W, axis=0)
-        zero = scale <= _RANK_RTOL * scale.max()
-        scale[zero] = 1.0
-        W_scaled = W / scale
-        W_scaled[:, zero] = 0.0
-        self.singular_values = np.linalg.svd(W_scaled, compute_uv=False)
-        self.rank_tolerance = float(_RANK_RTOL * self.singular_values[0])
-        r = int(np.sum(self.singular_values > self.rank_tolerance))
-        # QR of the tall W first: the pivoted QR then runs on a p × p matrix
-        # with the same column norms and inner products.
-        R, order = _pivoted_qr(np.linalg.qr(W_scaled, mode="r"))
-        beta_scaled = np.linalg.solve(R[:r, :r], R[:r, r:])
-        independent, dependent = order[:r], order[r:]
-        beta = beta_scaled / scale[independent][:, None] * scale[dependent]
-        beta[np.abs(beta) < _BETA_ZERO] = 0.0
-        residual = np.linalg.norm(W[:, dependent] - W[:, independent] @ beta)
-        if residual > 1e-8 * np.linalg.norm(W):
-            raise RuntimeError(
-                f"base parameters: rank {r} leaves a residual {residual:.3g}; "
-                "the rank tolerance does not separate the singular values"
-            )
-        # Base parameters in the order of the full ones, which reads best.
-        rows = np.argsort(independent)
-        theta_map = np.zeros((r, p))
-        theta_map[np.arange(r), independent[rows]] = 1.0
-        theta_map[:, dependent] = beta[rows]
-        return independent[rows], theta_map
+
+def body_parameters(body, plant_context: Context) -> list[float]:
+    """θ_B = [m, m c, Ixx, Iyy, Izz, Ixy, Ixz, Iyz] of ``body`` in the context,
+    c = p_BoBcm_B and the rotational inertia I_BBo_B about the body origin."""
+    M_BBo_B = body.CalcSpatialInertiaInBodyFrame(plant_context)
+    I_BBo_B = M_BBo_B.CalcRotationalInertia()
+    m = M_BBo_B.get_mass()
+    return [
+        m,
+        *(m * M_BBo_B.get_com()),
+        *I_BBo_B.get_moments(),
+        *I_BBo_B.get_products(),
+    ]
 
 
-def _pivoted_qr(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Householder QR with column pivoting, A[:, order] = Q R.
-
-    At step k the remaining column of largest norm (after projecting out the
-    first k) is moved to k, so |R_00| ≥ |R_11| ≥ …: a greedy pick of
-    well-conditioned independent columns (numpy has no pivoted QR).
-    """
-    R = np.array(A, dtype=float)
-    rows, cols = R.shape
-    order = np.arange(cols)
-    for k in range(min(rows, cols)):
-        j = k + int(np.argmax(np.linalg.norm(R[k:, k:], axis=0)))
-        R[:, [k, j]] = R[:, [j, k]]
-        order[[k, j]] = order[[j, k]]
-        x = R[k:, k]
-        norm_x = np.linalg.norm(x)
-        if norm_x == 0.0:
-            break
-        u = x.copy()
-        u[0] += np.copysign(norm_x, x[0])
-        u /= np.linalg.norm(u)
-        R[k:, k:] -= 2.0 * np.outer(u, u @ R[k:, k:])
-    return np.triu(R), order
-
-
-def _combination_name(column: int, theta_map_row: np.ndarray, names: list[str]) -> str:
-    """Returns e.g. ``link_2.Izz + 0.484*link_2.mcx``, θ_b = θ_I + Σ β θ_D."""
-    terms = [names[column]]
-    for j in np.flatnonzero(theta_map_row):
-        if j == column:
-            continue
-        coefficient = theta_map_row[j]
-        sign = "-" if coefficient < 0 else "+"
-        magnitude = abs(coefficient)
-        factor = "" if np.isclose(magnitude, 1.0, rtol=1e-12) else f"{magnitude:.6g}*"
-        terms.append(f"{sign} {factor}{names[j]}")
-    return " ".join(terms)
+def reflected_inertia(actuators, plant_context: Context) -> float:
+    """Σ rotor_inertia · gear_ratio² of the actuators of one joint."""
+    return sum(a.calc_reflected_inertia(plant_context) for a in actuators)
 
 
 def _readable_names(plant: MultibodyPlant, elements: list) -> list[str]:

@@ -12,14 +12,19 @@ import numpy as np
 import pytest
 
 from blf_drake.bench import (
+    ANALYSIS_TARGET,
     BENCH_SCENARIOS,
     CONTRACT,
     INTEGRATORS,
+    ONLINE_REGRESSOR_TARGET,
+    RATIO_TARGET,
     TARGET_ARMS,
+    PythonFloorController,
     check_targets,
     format_report,
     make_drake_idc_loop,
     make_plant_only,
+    make_python_floor_loop,
     simulate_once,
     timing_validity,
 )
@@ -56,6 +61,8 @@ def test_json_has_every_contract_key(quick_report):
         for row in report[section]:
             assert set(keys) <= set(row), (section, set(keys) - set(row))
     assert {"n", "p", "controller_eval_us"} <= set(report["scaling"][0])
+    # Not measured by the bench (sweeps are another module's): present, empty.
+    assert report["sweep_scaling"] == []
 
 
 def test_every_arm_and_integrator_is_measured(quick_report):
@@ -65,7 +72,13 @@ def test_every_arm_and_integrator_is_measured(quick_report):
     assert {row["arm"] for row in report["yd_table"]} == set(ARMS)
     variants = {(row["arm"], row["variant"]) for row in report["regressor"]}
     for arm in ARMS:
-        assert {(arm, "inverse_dynamics"), (arm, "table_lookup")} <= variants
+        assert {
+            (arm, "inverse_dynamics"),
+            (arm, "table_lookup"),
+            (arm, "online"),
+            (arm, "autodiff_base"),
+        } <= variants
+    assert [row["arm"] for row in report["analysis"]] == list(ARMS)
 
 
 def test_numbers_are_consistent(quick_report):
@@ -87,10 +100,19 @@ def test_numbers_are_consistent(quick_report):
             row["evaluations_ratio_to_drake_idc"]
             * row["cost_per_evaluation_ratio_to_drake_idc"]
         )
+        assert row["ratio_to_python_floor"] == pytest.approx(
+            row["wall_s_this"] / row["wall_s_python_floor"]
+        )
     for row in report["regressor"]:
         if row["variant"] == "inverse_dynamics":
             assert row["ratio_to_inverse_dynamics"] == 1.0
-    assert "closed loop" in stdout and "(a)/(b)" in stdout
+    for row in report["analysis"]:
+        parts = row["wall_s_simulate"] + row["wall_s_lyapunov_batched"]
+        assert row["ratio_to_state_only"] == pytest.approx(
+            (parts + row["wall_s_report"]) / row["wall_s_state_only"]
+        )
+        assert row["samples"] == round(row["duration_s"] / 1e-3) + 1
+    assert "closed loop" in stdout and "(a)/(b)" in stdout and "(a)/(d)" in stdout
 
 
 def test_steps_are_compared_with_drake_idc(quick_report):
@@ -112,12 +134,32 @@ def test_validity_follows_the_final_error(quick_report):
         assert (row["invalid_reason"] == "") is row["valid"]
 
 
-def test_targets_cover_each_seven_dof_arm_and_integrator(quick_report):
+def test_targets_cover_each_arm_and_integrator(quick_report):
     report, stdout = quick_report
-    cases = {(t["arm"], t["integrator"]) for t in report["targets"]}
-    assert cases == {(arm, name) for arm in TARGET_ARMS for name in INTEGRATORS}
-    assert report["targets"] == check_targets(report["closed_loop"])
-    assert "targets (7-dof arms)" in stdout
+
+    def cases(*names):
+        return {
+            (t["arm"], t["integrator"])
+            for t in report["targets"]
+            if t["target"] in names
+        }
+
+    assert cases("steps_ratio_to_drake_idc", "stable") == {
+        (arm, name) for arm in TARGET_ARMS for name in INTEGRATORS
+    }
+    assert cases("ratio_to_drake_idc") == {
+        (arm, name) for arm in ARMS for name in INTEGRATORS
+    }
+    assert cases("online_regressor") == {(arm, "") for arm in TARGET_ARMS}
+    assert cases("analysis_ratio_to_state_only") == {(arm, "") for arm in ARMS}
+    limits = {t["target"]: t["limit"] for t in report["targets"]}
+    assert limits["ratio_to_drake_idc"] == RATIO_TARGET == 1.5
+    assert limits["online_regressor"] == ONLINE_REGRESSOR_TARGET == 10.0
+    assert limits["analysis_ratio_to_state_only"] == ANALYSIS_TARGET == 1.25
+    assert report["targets"] == check_targets(
+        report["closed_loop"], report["regressor"], report["analysis"]
+    )
+    assert "targets" in stdout and "online regressor" in stdout
 
 
 @pytest.mark.parametrize(
@@ -201,3 +243,22 @@ def test_plant_only_loses_energy_to_damping():
     )
     final = plant.GetMyContextFromRoot(simulator.get_context())
     assert 0.0 < plant.CalcKineticEnergy(final) < energy0
+
+
+@pytest.mark.parametrize("arm", ["two_link_direct_drive", "iiwa14"])
+def test_python_floor_holds_the_initial_pose(arm):
+    """τ = G(q0) from rest: the arm stays at q0, an equilibrium."""
+    prepared = prepare(load_scenario(BENCH_SCENARIOS[arm]))
+    diagram, plant = make_python_floor_loop(
+        prepared.scenario.arm_source(), prepared.trajectory, prepared.q0
+    )
+    zero = np.zeros_like(prepared.v0)
+    _, simulator = simulate_once(
+        diagram, plant, prepared.q0, zero, 0.5, INTEGRATORS["rk2_fixed_1kHz"]
+    )
+    q = plant.GetPositions(plant.GetMyContextFromRoot(simulator.get_context()))
+    np.testing.assert_allclose(q, prepared.q0, rtol=0, atol=1e-9)
+    floor = diagram.GetSubsystemByName("controller")
+    assert isinstance(floor, PythonFloorController)
+    context = floor.GetMyContextFromRoot(simulator.get_context())
+    assert floor.GetOutputPort("generalized_force").Eval(context).shape == zero.shape

@@ -1,12 +1,16 @@
 """The controller LeafSystem at fixed inputs, against hand-computed values."""
 
+import math
+
 import numpy as np
 import pytest
 
-from blf_drake.barriers import LogBarrier, TanBarrier
-from blf_drake.control_law import ControlGains
+from blf_drake.barriers import ConstantGain, LogBarrier, TanBarrier
+from blf_drake.control_law import ControlGains, damping_gain, rho, robust_gain
 from blf_drake.controller import ConstrainedAdaptiveController
+from blf_drake.desired_regressor import DesiredRegressorTable
 from blf_drake.regressor import TwoLinkPaperRegressor
+from blf_drake.trajectories import SineRamp
 
 DELTA = np.array([0.1, 0.1])
 THETA = np.array([3.473, 0.196, 0.242, 5.3, 1.1])
@@ -131,3 +135,84 @@ def test_sizes_are_checked(two_link_plant):
         )
     with pytest.raises(ValueError, match=r"Kr = .*every entry must be > 0"):
         ControlGains([2, 2], [1, -1], [1] * 5, 0.25, (1, 0), (1, 0))
+
+
+def reference_signals(regressor, design, gains, x, xd, qdd, theta_hat, Yd=None):
+    """τ and θ̂' composed from the law's equations the plain way (eqs. (12),
+    (13), (18)–(20)), as the controller computed them before its hot path
+    was trimmed: what that path must equal, to the bit."""
+    n = len(qdd)
+    e = xd[:n] - x[:n]
+    e_dot = xd[n:] - x[n:]
+    r = e_dot + gains.alpha * e
+    Ke = design.gain(e)
+    Yd = regressor.calc(xd[:n], xd[n:], qdd) if Yd is None else Yd
+    s = math.sqrt(float(e @ e))
+    robust = gains.kn * rho(gains.rho1, s) ** 2 + rho(gains.rho2, s)
+    tau = Yd @ theta_hat + (gains.Kr + robust) * r + Ke * e
+    return tau, gains.Gamma * (Yd.T @ r)
+
+
+@pytest.mark.parametrize("rho1", [(6.0, 0.0), (1.0, 10.0)], ids=["const", "growing"])
+@pytest.mark.parametrize("mode", ["online", "table"])
+@pytest.mark.parametrize("design", [TanBarrier, LogBarrier, ConstantGain])
+def test_torque_and_rate_equal_the_law_written_out(two_link_plant, design, mode, rho1):
+    """At random states, to the bit: the hot path reorders no sum."""
+    regressor = TwoLinkPaperRegressor(two_link_plant)
+    gains = ControlGains(
+        [2.0, 3.0], [1.0, 2.0], [5.0, 1.0, 1.0, 5.0, 1.0], 0.25, rho1, (6.0, 0.5)
+    )
+    gain_design = design([1.0, 0.5], DELTA)
+    trajectory = SineRamp([0.7, 1.2], 1.0, 0.3)
+    table = (
+        DesiredRegressorTable(regressor, trajectory, 2.0) if mode == "table" else None
+    )
+    controller = ConstrainedAdaptiveController(
+        two_link_plant,
+        regressor,
+        gain_design,
+        gains,
+        np.zeros(5),
+        desired_regressor=table,
+    )
+    context = controller.CreateDefaultContext()
+    rng = np.random.default_rng(41)
+    for t in rng.uniform(0.0, 2.0, 20):
+        qd, qd_dot, qdd = trajectory.Eval(t)
+        x = np.r_[qd, qd_dot] + rng.uniform(-0.09, 0.09, 4)
+        theta_hat = rng.standard_normal(5)
+        context.SetTime(t)
+        controller.GetInputPort("estimated_state").FixValue(context, x)
+        controller.GetInputPort("desired_state").FixValue(context, np.r_[qd, qd_dot])
+        controller.GetInputPort("desired_acceleration").FixValue(context, qdd)
+        context.SetContinuousState(theta_hat)
+        tau, rate = reference_signals(
+            regressor,
+            gain_design,
+            gains,
+            x,
+            np.r_[qd, qd_dot],
+            qdd,
+            theta_hat,
+            None if table is None else table(t),
+        )
+        np.testing.assert_array_equal(
+            controller.GetOutputPort("generalized_force").Eval(context), tau
+        )
+        np.testing.assert_array_equal(
+            controller.EvalTimeDerivatives(context).CopyToVector(), rate
+        )
+
+
+def test_constant_damping_is_the_robust_gain_of_constant_rho():
+    gains = ControlGains([2, 2], [1, 3], [1] * 5, 0.25, (6.0, 0.0), (2.0, 0.0))
+    e = np.array([0.03, -0.04])
+    np.testing.assert_array_equal(
+        gains.constant_damping, gains.Kr + robust_gain(gains, e)
+    )
+    assert not gains.constant_damping.flags.writeable
+    growing = ControlGains([2, 2], [1, 3], [1] * 5, 0.25, (6.0, 1.0), (2.0, 0.0))
+    assert growing.constant_damping is None
+    np.testing.assert_array_equal(
+        damping_gain(growing, e), growing.Kr + robust_gain(growing, e)
+    )

@@ -76,7 +76,7 @@ def test_batched_regressor_equals_autodiff_regressor(arm, base):
     q, v, vd = random_states(plant, 20, seed=21)
     batched = BatchedJointTorqueRegressor(regressor).calc(q, v, vd)
     autodiff = np.array(
-        [regressor.calc(*state) for state in zip(q, v, vd, strict=True)]
+        [regressor.calc_autodiff(*state) for state in zip(q, v, vd, strict=True)]
     )
     assert batched.shape == autodiff.shape
     scale = np.max(np.abs(autodiff))
@@ -158,6 +158,30 @@ def test_table_interpolation_error_off_grid(paper, case, interpolation, rtol):
     looked_up = np.array([table(t) for t in times])
     error = np.max(np.abs(looked_up - exact)) / np.max(np.abs(exact))
     assert error < rtol
+
+
+@pytest.mark.parametrize("interpolation", ["cubic", "linear"])
+def test_batched_lookup_is_the_lookup(paper, interpolation):
+    regressor, trajectory = case_setup("iiwa14_base", paper.trajectory)
+    table = DesiredRegressorTable(regressor, trajectory, 2.0, 1e-3, interpolation)
+    times = np.r_[0.0, np.random.default_rng(25).uniform(0.0, 2.0, 100), 2.0]
+    np.testing.assert_allclose(
+        table.at(times), [table(t) for t in times], rtol=0, atol=1e-15
+    )
+    with pytest.raises(ValueError, match=r"t = 2.5 s is outside"):
+        table.at(np.array([1.0, 2.5]))
+
+
+def test_a_repeated_lookup_returns_the_same_read_only_array(paper):
+    """An integrator's last stage and its next step's first share a time."""
+    regressor, trajectory = case_setup("two_link_paper", paper.trajectory)
+    table = DesiredRegressorTable(regressor, trajectory, 2.0)
+    first = table(0.5)
+    assert table(0.5) is first
+    with pytest.raises(ValueError, match="read-only"):
+        first[0, 0] = 1.0
+    np.testing.assert_array_equal(table(0.5 + 1e-4), table.at([0.5 + 1e-4])[0])
+    np.testing.assert_array_equal(table(0.5), first)
 
 
 def test_cubic_table_error_is_fourth_order(paper):

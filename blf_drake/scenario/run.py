@@ -6,7 +6,9 @@ import math
 import numpy as np
 from pydrake.geometry import Meshcat
 
+from blf_drake.batched_analysis import fill_lyapunov_series
 from blf_drake.config import ScenarioError
+from blf_drake.controller import ConstrainedAdaptiveController
 from blf_drake.diagram import (
     ClosedLoop,
 )
@@ -69,6 +71,7 @@ def simulate_design(
         desired_regressor=table,
         meshcat=meshcat,
         log_period=integrator.log_period,
+        **analysis_logging(prepared, design, table),
     )
     changes = prepared.true_arm.changes()
     result = Simulate(
@@ -78,6 +81,25 @@ def simulate_design(
     result.message = "; ".join(m for m in (result.message, note) if m)
     complete_analysis(prepared, loop, result)
     return loop, result
+
+
+def analysis_logging(prepared: PreparedScenario, design: str, table) -> dict:
+    """What the loop of ``design`` logs (``build_loop`` keywords): for the
+    paper's continuous controller on the true state (no sampling, no
+    faults), not its analysis ports but what the analysis needs to follow
+    from the logs, and τ only where Yd is computed online (``table`` None:
+    replaying the law would cost more than logging it); otherwise the
+    defaults (everything, the analysis ports included)."""
+    if not (
+        design in prepared.designs
+        and prepared.sample_period <= 0
+        and not prepared.faults.active
+    ):
+        return {}
+    logged = ["state", "desired_state", "estimated_parameters"]
+    if table is None:
+        logged.append("generalized_force")
+    return {"logged": logged}
 
 
 def _fixed_step_note(
@@ -123,7 +145,10 @@ def complete_analysis(
     under faults the paper controller's own V̇ is at its measured state: V
     and V̇ are then evaluated from the logs, along the true state with the
     applied τ (:func:`blf_drake.slotine_li.fill_slotine_li_analysis`,
-    :func:`faults.replay_lyapunov`).
+    :func:`faults.replay_lyapunov`). A run of the paper's continuous
+    controller that did not log its analysis ports (:func:`simulate_design`
+    does not) gets e, r, Ke, V and V̇ from its logs, batched
+    (:func:`blf_drake.batched_analysis.fill_lyapunov_series`).
     """
     if not loop.loggers:
         return
@@ -131,6 +156,12 @@ def complete_analysis(
         replay, controller = fill_slotine_li_analysis, loop.controller
     elif result.design in prepared.designs and prepared.faults.active:
         replay, controller = replay_lyapunov, loop.controller.controller
+    elif (
+        result.design in prepared.designs
+        and result.V is None
+        and isinstance(loop.controller, ConstrainedAdaptiveController)
+    ):
+        replay, controller = fill_lyapunov_series, loop.controller
     else:
         return
     if not result.plant_changes:  # one true arm over the run: the controller's
@@ -157,10 +188,12 @@ def complete_analysis(
         )
         if replay is fill_slotine_li_analysis:
             piece.e = piece.r = None
+        if replay is fill_lyapunov_series:
+            piece.e = piece.r = piece.Ke = None
         controller.SetTrueParameters(context)
         replay(controller, piece, prepared.trajectory)
         pieces.append(piece)
-    for name in ("e", "r", "V", "Vdot"):
+    for name in ("tau", "e", "r", "Ke", "V", "Vdot"):
         if getattr(pieces[0], name) is not None:
             setattr(result, name, np.concatenate([getattr(p, name) for p in pieces]))
     controller.SetTrueParameters(segments[-1][1])
