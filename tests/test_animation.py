@@ -171,21 +171,19 @@ def test_show_in_notebook_embeds_the_page(recorded):
     assert "height: 300px" in match.group(2)
 
 
-def test_a_mesh_by_package_url_is_drawn(tmp_path):
-    """An arm loaded by directives whose link_0 visual is an OBJ mesh named by
-    ``package://``: the page carries the mesh file itself."""
-    models = Path(__file__).parent / "models" / "fake_drake_models"
-    sdf = "package://drake_models/iiwa_description/sdf/iiwa14_no_collision.sdf"
-    seven = "[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]"
+MODELS = Path(__file__).parent / "models"
+
+
+def seven_dof_page(arm_lines: str) -> str:
+    """The recorded page of a short tan run of a 7-dof arm given by ``arm_lines``
+    (its directives and package map)."""
+    zeros = "[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]"
     ones = "[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]"
-    text = f"""directives:
-- add_model: {{name: iiwa, file: {sdf}}}
-- add_weld: {{parent: world, child: iiwa::iiwa_link_0}}
-package_map: {{drake_models: {models}}}
+    text = f"""{arm_lines}
 regressor: automatic
 duration: 0.02
 trajectory: {{kind: sine_ramp, amplitude: {ones}, frequency: 1.0}}
-initial_state: {{q: {seven}, v: {seven}}}
+initial_state: {{q: {zeros}, v: {zeros}}}
 controller:
   alpha: {ones}
   Kr: {ones}
@@ -193,8 +191,20 @@ controller:
   Gamma: [1.0]
   designs: {{tan: {{k: {ones}}}}}
 """
-    prepared = prepare(parse_scenario(text))
-    page = animation.record_run(prepared, "tan").html
+    return animation.record_run(prepare(parse_scenario(text)), "tan").html
+
+
+def test_a_mesh_by_package_url_is_drawn():
+    """An arm loaded by directives whose link_0 visual is an OBJ mesh named by
+    ``package://``: the page carries the mesh file itself."""
+    models = MODELS / "fake_drake_models"
+    sdf = "package://drake_models/iiwa_description/sdf/iiwa14_no_collision.sdf"
+    page = seven_dof_page(
+        f"""directives:
+- add_model: {{name: iiwa, file: {sdf}}}
+- add_weld: {{parent: world, child: iiwa::iiwa_link_0}}
+package_map: {{drake_models: {models}}}"""
+    )
     obj = (models / "iiwa_description" / "meshes" / "link_0.obj").read_bytes()
     meshes = [c for c in _commands(page) if obj in c]
     assert len(meshes) == 1
@@ -205,26 +215,13 @@ controller:
 
 def test_a_gltf_mesh_by_package_url_is_drawn():
     """A gripper welded on by directives, its finger a glTF mesh."""
-    models = Path(__file__).parent / "models" / "my_arm_package"
-    seven = "[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]"
-    ones = "[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]"
-    text = f"""directives:
+    page = seven_dof_page(
+        f"""directives:
 - add_model: {{name: iiwa, file: package://blf_drake/iiwa14.urdf}}
 - add_model: {{name: gripper, file: package://my_arm/urdf/gripper.urdf}}
 - add_weld: {{parent: iiwa::link_ee, child: gripper::gripper}}
-package_map: {{my_arm: {models}}}
-regressor: automatic
-duration: 0.02
-trajectory: {{kind: sine_ramp, amplitude: {ones}, frequency: 1.0}}
-initial_state: {{q: {seven}, v: {seven}}}
-controller:
-  alpha: {ones}
-  Kr: {ones}
-  Delta: [0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]
-  Gamma: [1.0]
-  designs: {{tan: {{k: {ones}}}}}
-"""
-    page = animation.record_run(prepare(parse_scenario(text)), "tan").html
+package_map: {{my_arm: {MODELS / "my_arm_package"}}}"""
+    )
     gltf = b"blf_drake test fixture"  # the glTF file's generator string
     meshes = [_unpack(c)[0] for c in _commands(page) if gltf in c]
     assert len(meshes) == 1
