@@ -260,6 +260,9 @@ class DaskPool(RunPool):
 
     def interrupt(self) -> None:
         if self._executor is not None:
+            # The IO loop logs each future cancelled here as an error with a
+            # traceback; cancelling them is what a Ctrl-C asked for.
+            logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
             self._executor.shutdown(wait=False)  # cancels every task it sent
 
     def close(self) -> None:

@@ -30,6 +30,8 @@ MACHINERY_RETRIES = 2
 #: How often the client wakes up while it waits for results [s] (a Ctrl-C
 #: is seen at once anyway; this bounds the wait on a wedged executor).
 POLL_S = 0.5
+#: How often a run past its time limit is told again until it stops [s].
+REFIRE_S = 0.05
 
 
 # ------------------------------------------------------------- time limit
@@ -54,27 +56,36 @@ def deadline(seconds: float | None) -> Iterator[None]:
         return
     thread = ctypes.c_ulong(threading.get_ident())
     lock = threading.Lock()
-    state = {"armed": True, "fired": False}
+    state = {"armed": True, "fired": False, "timer": None}
 
     def fire() -> None:
         with lock:
-            if state["armed"]:
-                state["fired"] = True
-                ctypes.pythonapi.PyThreadState_SetAsyncExc(
-                    thread, ctypes.py_object(RunTimeout)
-                )
+            if not state["armed"]:
+                return
+            state["fired"] = True
+            ctypes.pythonapi.PyThreadState_SetAsyncExc(
+                thread, ctypes.py_object(RunTimeout)
+            )
+            # Raised where a handler may swallow it (inside a callback from
+            # Drake's C++): raise it again until the block is left.
+            state["timer"] = _start_timer(REFIRE_S, fire)
 
-    timer = threading.Timer(seconds, fire)
-    timer.daemon = True
-    timer.start()
+    state["timer"] = _start_timer(seconds, fire)
     try:
         yield
     finally:
-        timer.cancel()
         with lock:
             state["armed"] = False
+            state["timer"].cancel()
             if state["fired"]:  # not delivered yet: delivered nowhere
                 ctypes.pythonapi.PyThreadState_SetAsyncExc(thread, None)
+
+
+def _start_timer(seconds: float, function: Callable[[], None]) -> threading.Timer:
+    timer = threading.Timer(seconds, function)
+    timer.daemon = True
+    timer.start()
+    return timer
 
 
 # -------------------------------------------------------------- the loop
