@@ -56,17 +56,24 @@ def _check_drake_keys(kind, value, where: str) -> None:
             )
 
 
+def _check_union(check, kind, value, where: str, shown: str) -> None:
+    """``check`` of ``value`` against each type of the union ``kind`` in turn;
+    refused, with every option's reason, where none accepts it."""
+    errors = []
+    for option in typing.get_args(kind):
+        try:
+            check(option, value, where)
+            return
+        except ScenarioError as error:
+            errors.append(str(error).removeprefix(f"{where} = {shown}: "))
+    raise ScenarioError(f"{where} = {shown}: {' or '.join(errors)}")
+
+
 def _check_value(kind, value, where: str) -> None:
     origin = typing.get_origin(kind)
     if origin is types.UnionType:
-        errors = []
-        for option in typing.get_args(kind):
-            try:
-                _check_value(option, value, where)
-                return
-            except ScenarioError as error:
-                errors.append(str(error).removeprefix(f"{where} = {value!r}: "))
-        raise ScenarioError(f"{where} = {value!r}: {' or '.join(errors)}")
+        _check_union(_check_value, kind, value, where, repr(value))
+        return
     if kind is ModelDirective:
         if not isinstance(value, dict) or len(value) != 1:
             raise ScenarioError(
@@ -147,14 +154,8 @@ def _check_typed(kind, value, where: str) -> None:
 
     origin = typing.get_origin(kind)
     if origin is types.UnionType:
-        errors = []
-        for option in typing.get_args(kind):
-            try:
-                _check_typed(option, value, where)
-                return
-            except ScenarioError as error:
-                errors.append(str(error).removeprefix(f"{where} = {_shown(value)}: "))
-        raise ScenarioError(f"{where} = {_shown(value)}: {' or '.join(errors)}")
+        _check_union(_check_typed, kind, value, where, _shown(value))
+        return
     if kind is ModelDirective:
         if not isinstance(value, ModelDirective):
             refuse("a pydrake ModelDirective")
