@@ -15,9 +15,11 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context
 
+from blf_drake import batched_analysis
 from blf_drake.barriers import GainDesign
-from blf_drake.bounds import chi_ratio
-from blf_drake.control_law import ControlGains, beta, gain_condition_margin
+from blf_drake.batched_dynamics import BatchedInverseDynamics
+from blf_drake.control_law import ControlGains, gain_condition_margin
+from blf_drake.desired_regressor import sample_trajectory
 from blf_drake.premises import (
     PREMISES,
     RunConditions,
@@ -88,7 +90,7 @@ def lyapunov_rate_bound(
     gains: ControlGains, r: np.ndarray, e: np.ndarray, Ke: np.ndarray
 ) -> np.ndarray:
     """−β(t)‖x(t)‖², x = [r; e], eq. (33), β of eq. (32) at each sample."""
-    b = np.array([beta(gains, Ke_t) for Ke_t in Ke])
+    b = batched_analysis.betas(gains, Ke)
     return -b * (np.sum(r**2, axis=1) + np.sum(e**2, axis=1))
 
 
@@ -125,13 +127,9 @@ def theorem_check(
     """
     if result.Ke is None or result.Vdot is None:
         raise ValueError("the theorem check needs the run's analysis ports logged")
-    ratio = (
-        true_chi_ratio(plant, true_arm, trajectory, gains, result)
-        if true_arm
-        else chi_ratio(plant, trajectory, gains, result.t, result.q, result.v)
-    )
-    betas = np.array([beta(gains, Ke_t) for Ke_t in result.Ke])
-    bound = lyapunov_rate_bound(gains, result.r, result.e, result.Ke)
+    ratio = true_chi_ratio(plant, true_arm, trajectory, gains, result)
+    betas = batched_analysis.betas(gains, result.Ke)
+    bound = -betas * (np.sum(result.r**2, axis=1) + np.sum(result.e**2, axis=1))
     slack = VDOT_TOLERANCE * max(1.0, float(np.max(np.abs(result.Vdot))))
     held = premises(
         result, plant, trajectory, gains, true_arm, design, conditions, ratio, betas
@@ -160,13 +158,35 @@ def true_chi_ratio(
     result: SimulationResult,
 ) -> np.ndarray:
     """:func:`blf_drake.bounds.chi_ratio` at each sample, with χ from the
-    context of ``true_arm`` in force at the sample's time (0 where e = r = 0).
+    context of ``true_arm`` in force at the sample's time (0 where e = r = 0;
+    empty ``true_arm``: the plant's default parameters throughout), computed
+    for all samples of a segment at once
+    (:func:`blf_drake.batched_analysis.chi_ratios`).
     """
+    ratio = np.zeros(len(result.t))
+    if len(result.t) == 0:
+        return ratio
+    qd, qd_dot, qd_ddot = sample_trajectory(trajectory, result.t)
+    dynamics = BatchedInverseDynamics(plant)
     starts = np.array([t for t, _ in true_arm[1:]])
     # Samples at exactly t_k > 0 were logged before the change at t_k.
     segment = np.searchsorted(starts, result.t, side="left")
-    contexts = [true_arm[k][1] for k in segment]
-    return chi_ratio(plant, trajectory, gains, result.t, result.q, result.v, contexts)
+    for k in range(max(1, len(true_arm))):
+        rows = segment == k
+        if not np.any(rows):
+            continue
+        if true_arm:
+            dynamics.SetParameters(true_arm[k][1])
+        ratio[rows] = batched_analysis.chi_ratios(
+            dynamics,
+            gains,
+            result.q[rows],
+            result.v[rows],
+            qd[rows],
+            qd_dot[rows],
+            qd_ddot[rows],
+        )
+    return ratio
 
 
 def run_metrics(result: SimulationResult, Delta: np.ndarray) -> dict:

@@ -92,8 +92,9 @@ class GainDesign(ABC):
         """Returns the design's Ke as a function of e_i² (unheld)."""
 
     @abstractmethod
-    def potential(self, e: np.ndarray) -> float:
-        """Returns the barrier term of V, whose gradient is Ke(e) e."""
+    def potential(self, e: np.ndarray) -> float | np.ndarray:
+        """Returns the barrier term of V, whose gradient is Ke(e) e: a float
+        for one sample e (n,), one per row for rows of samples (N, n)."""
 
     @abstractmethod
     def certified_bound(self, V0: float) -> np.ndarray | None:
@@ -111,9 +112,9 @@ class LogBarrier(GainDesign):
     def gain_formula(self, e2: np.ndarray) -> np.ndarray:
         return self.k / (self.Delta**2 - e2)
 
-    def potential(self, e: np.ndarray) -> float:
+    def potential(self, e: np.ndarray) -> float | np.ndarray:
         D2 = self.Delta**2
-        return float(np.sum(0.5 * self.k * np.log(D2 / (D2 - e**2))))
+        return _joint_sum(0.5 * self.k * np.log(D2 / (D2 - e**2)))
 
     def certified_bound(self, V0: float) -> np.ndarray:
         # (k_i/2) ln(Δ²/(Δ² − e²)) ≤ V0  ⇔  e² ≤ Δ² (1 − exp(−2 V0 / k_i)).
@@ -132,9 +133,9 @@ class TanBarrier(GainDesign):
     def gain_formula(self, e2: np.ndarray) -> np.ndarray:
         return self.k * (1.0 + np.tan(self._half_pi_over_Delta2 * e2) ** 2)
 
-    def potential(self, e: np.ndarray) -> float:
+    def potential(self, e: np.ndarray) -> float | np.ndarray:
         D2 = self.Delta**2
-        return float(np.sum(self.k * D2 / np.pi * np.tan(0.5 * np.pi * e**2 / D2)))
+        return _joint_sum(self.k * D2 / np.pi * np.tan(0.5 * np.pi * e**2 / D2))
 
     def certified_bound(self, V0: float) -> np.ndarray:
         # (k Δ²/π) tan(π/2 e²/Δ²) ≤ V0  ⇔  e² ≤ Δ² (2/π) arctan(π V0 / (k Δ²)).
@@ -154,8 +155,8 @@ class ConstantGain(GainDesign):
     def gain_formula(self, e2: np.ndarray) -> np.ndarray:
         return self.k + 0.0 * e2
 
-    def potential(self, e: np.ndarray) -> float:
-        return float(np.sum(0.5 * self.k * e**2))
+    def potential(self, e: np.ndarray) -> float | np.ndarray:
+        return _joint_sum(0.5 * self.k * e**2)
 
     def certified_bound(self, V0: float) -> None:
         return None
@@ -173,3 +174,9 @@ def make_gain_design(name: str, k: np.ndarray, Delta: np.ndarray) -> GainDesign:
             f"unknown design '{name}'; choose one of {sorted(GAIN_DESIGNS)}"
         )
     return GAIN_DESIGNS[name](k, Delta)
+
+
+def _joint_sum(terms: np.ndarray) -> float | np.ndarray:
+    """The sum over joints (the last axis): a float for one sample."""
+    total = np.sum(terms, axis=-1)
+    return float(total) if np.ndim(total) == 0 else total

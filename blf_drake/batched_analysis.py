@@ -83,8 +83,7 @@ def lyapunov_series(
             theta_hat_dot[k] = parameter_rate(gains, Yd, r[k])
     elif tau is None:
         raise ValueError("Yd is computed online: the logged τ is needed")
-    # The barrier term is a sum over joints: one call per sample.
-    barrier = np.array([design.potential(e_k) for e_k in e])
+    barrier = design.potential(e)
     V = np.empty(len(t))
     Vdot = np.empty(len(t))
     for start in range(0, len(t), BATCH):
@@ -117,22 +116,6 @@ def lyapunov_series(
     return {"e": e, "r": r, "Ke": Ke, "V": V, "Vdot": Vdot, "tau": tau}
 
 
-def coriolis_bilinear(
-    dynamics: BatchedInverseDynamics, positions, v: np.ndarray, w: np.ndarray
-) -> np.ndarray:
-    """C(q, v) w at each row, by polarization of C(q, x) x (as
-    :func:`blf_drake.dynamics.coriolis_bilinear`)."""
-    zero = np.zeros_like(v)
-    plus, minus = dynamics.torque(
-        positions,
-        np.stack([v + w, v - w]),
-        np.stack([zero, zero]),
-        gravity=[False, False],
-        damping=[False, False],
-    )
-    return 0.25 * (plus - minus)
-
-
 def chi_ratios(
     dynamics: BatchedInverseDynamics,
     gains: ControlGains,
@@ -151,12 +134,21 @@ def chi_ratios(
     chi = np.empty_like(q)
     for start in range(0, len(q), BATCH):
         rows = slice(start, start + BATCH)
-        positions = dynamics.positions(q[rows])
+        # ID(q, v, a) + C(q, v) r in one stacked pass: with c(x) = C(q, x) x,
+        # symmetric bilinear for the Christoffel C, c(v + r/2) = c(v) + C(q, v) r
+        # + c(r/2), so ID(q, v + r/2, a) − [c(r/2) + Fd r/2] is it.
+        half = 0.5 * r[rows]
+        a = qd_ddot[rows] + gains.alpha * e_dot[rows]
+        shifted, correction = dynamics.torque(
+            dynamics.positions(q[rows]),
+            np.stack([v[rows] + half, half]),
+            np.stack([a, np.zeros_like(a)]),
+            gravity=[True, False],
+            damping=[True, True],
+        )
         chi[rows] = (
-            dynamics.torque(
-                positions, v[rows], qd_ddot[rows] + gains.alpha * e_dot[rows]
-            )
-            + coriolis_bilinear(dynamics, positions, v[rows], r[rows])
+            shifted
+            - correction
             - dynamics.torque(dynamics.positions(qd[rows]), qd_dot[rows], qd_ddot[rows])
         )
     s = np.linalg.norm(e, axis=1)

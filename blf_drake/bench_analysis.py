@@ -12,16 +12,11 @@ side (median of the repetitions, the cases alternating):
   :mod:`blf_drake.batched_analysis`) and
   :func:`~blf_drake.scenario.report_design` (χ, −β‖x‖², the certified
   bound and the premises, :func:`blf_drake.analysis.theorem_check`);
-- ``ports``: the same simulation logging the controller's analysis ports
-  at every sample instead, the way runs did before (with the same report).
+- ``ports``: the same run logging the controller's analysis ports at every
+  sample instead (``simulate_design(log_ports=True)``), with the same report.
 
-``ratio_to_state_only`` is the whole run's wall time (simulation, batched
-analysis, report; building the loop is not counted) over ``state_only``'s.
-The theorem check evaluates χ and β one sample at a time; the row also
-gives their batched cost (:func:`blf_drake.batched_analysis.chi_ratios`,
-:func:`~blf_drake.batched_analysis.betas`, equal to 1e-10) and
-``ratio_to_state_only_batched_check``, the run's ratio with those in their
-place: the part of the check that is not its own.
+``ratio_to_state_only`` is the whole run's wall time (simulation, analysis,
+report; building the loop is not counted) over ``state_only``'s.
 """
 
 from __future__ import annotations
@@ -29,22 +24,11 @@ from __future__ import annotations
 import statistics
 import time
 
-import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from blf_drake import bounds
-from blf_drake.batched_analysis import betas, chi_ratios
-from blf_drake.batched_dynamics import BatchedInverseDynamics
-from blf_drake.control_law import beta
-from blf_drake.desired_regressor import sample_trajectory
-from blf_drake.scenario import (
-    PreparedScenario,
-    build_loop,
-    complete_analysis,
-    report_design,
-)
-from blf_drake.scenario.run import analysis_logging
-from blf_drake.simulation import Simulate, _BarrierMonitor
+from blf_drake.scenario import PreparedScenario, build_loop, report_design
+from blf_drake.scenario.run import design_loop, simulate_loop
+from blf_drake.simulation import BarrierMonitor
 
 DESIGN = "tan"
 
@@ -69,7 +53,7 @@ def _simulate_state_only(prepared: PreparedScenario, duration: float) -> float:
     loop.plant.SetVelocities(plant_context, prepared.v0)
     # The same monitor as Simulate's (the barrier, the step budget).
     simulator.set_monitor(
-        _BarrierMonitor(loop, simulator, duration, prepared.integrator.max_steps)
+        BarrierMonitor(loop, simulator, duration, prepared.integrator.max_steps)
     )
     start = time.perf_counter()
     simulator.Initialize()
@@ -77,70 +61,22 @@ def _simulate_state_only(prepared: PreparedScenario, duration: float) -> float:
     return time.perf_counter() - start
 
 
-def _simulate(prepared: PreparedScenario, duration: float, ports: bool):
-    """(loop, result) of Simulate, the loop built as simulate_design builds
-    it, or logging the analysis ports (``ports``); building is not timed."""
-    table = prepared.desired_regressor(duration)
-    loop = build_loop(
-        prepared,
-        DESIGN,
-        desired_regressor=table,
-        log_period=prepared.integrator.log_period,
-        **({} if ports else analysis_logging(prepared, DESIGN, table)),
-    )
-    result = Simulate(
-        loop,
-        duration,
-        prepared.q0,
-        prepared.v0,
-        prepared.integrator,
-        plant_changes=prepared.true_arm.changes(),
-        progress=False,
-    )
-    return loop, result
-
-
-def _run_with_analysis(prepared: PreparedScenario, duration: float) -> dict:
-    """The run with every analysis output, as simulate_design and
-    report_design make it, its parts timed."""
-    loop, result = _simulate(prepared, duration, ports=False)
+def _run(prepared: PreparedScenario, duration: float, log_ports: bool) -> dict:
+    """The run with every analysis output, as ``run`` makes it (building the
+    loop not timed), its parts timed: the simulation (``Simulate``'s own
+    timing), the analysis after it, the report."""
+    loop, duration = design_loop(prepared, DESIGN, duration, log_ports=log_ports)
     start = time.perf_counter()
-    complete_analysis(prepared, loop, result)
-    lyapunov = time.perf_counter() - start
+    result = simulate_loop(prepared, loop, duration)
+    total = time.perf_counter() - start
     start = time.perf_counter()
     report_design(prepared, result)
-    report = time.perf_counter() - start
     return {
         "result": result,
         "simulate": result.wall_time_s,
-        "lyapunov": lyapunov,
-        "report": report,
+        "analysis": total - result.wall_time_s,
+        "report": time.perf_counter() - start,
     }
-
-
-def _check_parts(prepared: PreparedScenario, result) -> dict:
-    """χ and β per sample (as the theorem check computes them) and batched."""
-    gains = prepared.gains
-    start = time.perf_counter()
-    bounds.chi_ratio(
-        prepared.plant, prepared.trajectory, gains, result.t, result.q, result.v
-    )
-    for _ in range(2):  # β for the premise, and again for −β‖x‖²
-        np.array([beta(gains, Ke_t) for Ke_t in result.Ke])
-    per_sample = time.perf_counter() - start
-    start = time.perf_counter()
-    qd_ddot = sample_trajectory(prepared.trajectory, result.t)[2]
-    chi_ratios(
-        BatchedInverseDynamics(prepared.plant),
-        gains,
-        result.q,
-        result.v,
-        result.qd,
-        result.qd_dot,
-        qd_ddot,
-    )
-    betas(gains, result.Ke)
-    return {"per_sample": per_sample, "batched": time.perf_counter() - start}
 
 
 def bench_analysis(
@@ -151,20 +87,21 @@ def bench_analysis(
     for arm, prepared in scenarios.items():
         prepared.desired_regressor(duration)  # built once, outside the timings
         measured: dict[str, list[float]] = {
-            key: [] for key in ("state_only", "simulate", "lyapunov", "report", "ports")
+            key: []
+            for key in ("state_only", "simulate", "analysis", "report", "ports")
         }
         for _ in range(repetitions):
             measured["state_only"].append(_simulate_state_only(prepared, duration))
-            timed = _run_with_analysis(prepared, duration)
-            for key in ("simulate", "lyapunov", "report"):
+            timed = _run(prepared, duration, log_ports=False)
+            for key in ("simulate", "analysis", "report"):
                 measured[key].append(timed[key])
-            _, ports = _simulate(prepared, duration, ports=True)
-            measured["ports"].append(ports.wall_time_s)
-        result = timed["result"]
-        check = _check_parts(prepared, result)
+            ports = _run(prepared, duration, log_ports=True)
+            measured["ports"].append(
+                ports["simulate"] + ports["analysis"] + ports["report"]
+            )
+        samples = len(timed["result"].t)
         wall = {key: statistics.median(values) for key, values in measured.items()}
-        whole = wall["simulate"] + wall["lyapunov"] + wall["report"]
-        batched_check = whole - check["per_sample"] + check["batched"]
+        whole = wall["simulate"] + wall["analysis"] + wall["report"]
         base = wall["state_only"]
         rows.append(
             {
@@ -172,24 +109,17 @@ def bench_analysis(
                 "design": DESIGN,
                 "scenario": prepared.scenario.name,
                 "duration_s": duration,
-                "samples": len(result.t),
+                "samples": samples,
                 "repetitions": repetitions,
                 "wall_s_state_only": base,
                 "wall_s_simulate": wall["simulate"],
-                "wall_s_lyapunov_batched": wall["lyapunov"],
+                "wall_s_lyapunov_batched": wall["analysis"],
                 "wall_s_report": wall["report"],
                 "wall_s_run": whole,
-                "wall_s_simulate_logging_ports": wall["ports"],
-                "wall_s_check_per_sample_chi_beta": check["per_sample"],
-                "wall_s_check_batched_chi_beta": check["batched"],
+                "wall_s_run_logging_ports": wall["ports"],
                 "ratio_to_state_only": whole / base,
-                "ratio_to_state_only_batched_check": batched_check / base,
                 "simulate_ratio_to_state_only": wall["simulate"] / base,
-                "simulate_and_lyapunov_ratio_to_state_only": (
-                    wall["simulate"] + wall["lyapunov"]
-                )
-                / base,
-                "ports_ratio_to_state_only": (wall["ports"] + wall["report"]) / base,
+                "ports_ratio_to_state_only": wall["ports"] / base,
             }
         )
     return rows

@@ -158,7 +158,6 @@ def format_report(report: dict) -> str:
                 ("wall_s_lyapunov_batched", "e,r,Ke,V,V̇", ".3f"),
                 ("wall_s_report", "report", ".3f"),
                 ("ratio_to_state_only", "ratio", ".2f"),
-                ("ratio_to_state_only_batched_check", "χ,β batched", ".2f"),
                 ("ports_ratio_to_state_only", "ports logged", ".2f"),
             ],
         ),

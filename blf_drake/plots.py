@@ -360,9 +360,9 @@ def plot_gain_designs(
     for index, (name, design) in enumerate(designs.items()):
         e = np.zeros((s.size, design.k.size))
         e[:, joint] = s * design.Delta[joint]
-        gain = np.array([design.gain(row)[joint] for row in e])
+        gain = design.gain(e)[:, joint]
         # The other joints are at e = 0, where every barrier term is 0.
-        term = np.array([design.potential(row) for row in e])
+        term = design.potential(e)
         label = f"{name}, k = {design.k[joint]:g}"
         ax_K.plot(s, gain, color=_color(name, index), label=label)
         ax_U.plot(s, term, color=_color(name, index), label=label)

@@ -226,9 +226,9 @@ def _terminal():
     return sys.stderr if tty and multiprocessing.parent_process() is None else None
 
 
-class _BarrierMonitor:
-    """After every step: the step budget, the progress line, and |e_i| < Δ_i
-    (see the module docstring)."""
+class BarrierMonitor:
+    """A simulator monitor of ``loop``: after every step, the step budget, the
+    progress line, and |e_i| < Δ_i (see the module docstring)."""
 
     def __init__(
         self,
@@ -350,7 +350,7 @@ def Simulate(
         if stream is None
         else _Progress(loop.name, duration, integrator.max_steps, stream)
     )
-    monitor = _BarrierMonitor(loop, simulator, duration, integrator.max_steps, line)
+    monitor = BarrierMonitor(loop, simulator, duration, integrator.max_steps, line)
     simulator.set_monitor(monitor)
     status, message = "ok", ""
     applied: list[dict] = []

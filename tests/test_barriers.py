@@ -147,3 +147,21 @@ def test_const_has_no_cap():
     assert np.all(np.isinf(const.cap))
     assert not np.any(const.held_at_cap(10 * DELTA))
     np.testing.assert_allclose(const.gain(10 * DELTA), K)
+
+
+@pytest.mark.parametrize("design_class", DESIGNS)
+def test_potential_of_rows_is_each_rows_potential(design_class, rng):
+    """Rows of samples (N, n) give one barrier term per row, as one sample does;
+    the hand-computed sum of the per-joint terms for the log design."""
+    design = design_class(K, DELTA)
+    e = rng.uniform(-0.95, 0.95, (50, 3)) * DELTA
+    rows = design.potential(e)
+    assert rows.shape == (50,)
+    np.testing.assert_allclose(rows, [design.potential(row) for row in e], rtol=1e-14)
+    assert isinstance(design.potential(e[0]), float)
+    if design_class is LogBarrier:
+        by_hand = sum(
+            0.5 * K[i] * np.log(DELTA[i] ** 2 / (DELTA[i] ** 2 - e[:, i] ** 2))
+            for i in range(3)
+        )
+        np.testing.assert_allclose(rows, by_hand, rtol=1e-13)

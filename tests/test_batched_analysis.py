@@ -13,7 +13,7 @@ from importlib.resources import files
 import numpy as np
 import pytest
 
-from blf_drake.analysis import lyapunov_rate_bound
+from blf_drake.analysis import lyapunov_rate_bound, true_chi_ratio
 from blf_drake.batched_analysis import betas, chi_ratios
 from blf_drake.batched_dynamics import BatchedInverseDynamics
 from blf_drake.bounds import chi_ratio
@@ -138,3 +138,36 @@ def test_batched_chi_and_beta_equal_the_per_sample_ones():
         rtol=0,
         atol=1e-12,
     )
+
+
+def test_the_theorem_checks_chi_uses_the_true_arm_in_force_at_each_sample():
+    """χ of the theorem check (batched, a segment at a time) against Drake's
+    inverse dynamics per sample with the context in force at that sample:
+    a payload fixed at t = 0.5 s changes χ from there on."""
+    prepared, duration = scenario(*CASES["paper_true_arm"])
+    _, result = simulate_design(prepared, "tan", duration)
+    segments = prepared.true_segments(duration)
+    assert len(segments) == 2 and segments[1][0] == 0.5
+    batched = true_chi_ratio(
+        prepared.plant, segments, prepared.trajectory, prepared.gains, result
+    )
+    # A sample at exactly t = 0.5 s was logged before the payload.
+    contexts = [segments[0 if t <= 0.5 else 1][1] for t in result.t]
+    per_sample = chi_ratio(
+        prepared.plant,
+        prepared.trajectory,
+        prepared.gains,
+        result.t,
+        result.q,
+        result.v,
+        contexts,
+    )
+    np.testing.assert_allclose(batched, per_sample, rtol=RTOL, atol=0)
+    # Without the change (the first segment's arm throughout), χ is the same
+    # up to t = 0.5 s and another after it.
+    unchanged = true_chi_ratio(
+        prepared.plant, segments[:1], prepared.trajectory, prepared.gains, result
+    )
+    after = result.t > 0.5
+    np.testing.assert_allclose(unchanged[~after], per_sample[~after], rtol=RTOL)
+    assert np.max(np.abs(unchanged[after] - per_sample[after])) > 1e-3

@@ -43,12 +43,33 @@ def simulate_design(
     duration: float | None = None,
     *,
     meshcat: Meshcat | None = None,
+    log_ports: bool = False,
 ) -> tuple[ClosedLoop, SimulationResult]:
     """As :func:`run_design`, returning the closed loop too (to look inside).
 
-    Refuses (ScenarioError) a design the scenario does not have, and a
+    ``log_ports``: log the controller's analysis ports at every sample and
+    take the analysis from them, instead of computing it after the run
+    from the state's log (:func:`analysis_logging`; the same values to
+    1e-10, at more cost: the bench compares the two). Refuses
+    (ScenarioError) a design the scenario does not have, and a
     ``duration`` past the scenario's budgets (:func:`check_budgets`).
     """
+    loop, duration = design_loop(
+        prepared, design, duration, meshcat=meshcat, log_ports=log_ports
+    )
+    return loop, simulate_loop(prepared, loop, duration)
+
+
+def design_loop(
+    prepared: PreparedScenario,
+    design: str,
+    duration: float | None = None,
+    *,
+    meshcat: Meshcat | None = None,
+    log_ports: bool = False,
+) -> tuple[ClosedLoop, float]:
+    """The checked closed loop of ``design`` and the duration to run it
+    (the first half of :func:`simulate_design`)."""
     s = prepared.scenario
     if design not in prepared.design_names:
         raise ScenarioError(
@@ -64,23 +85,35 @@ def simulate_design(
     check_budgets(prepared, duration)
     # The table serves the paper's designs; the baselines have their own laws.
     table = prepared.desired_regressor(duration) if design in prepared.designs else None
-    integrator = prepared.integrator
     loop = build_loop(
         prepared,
         design,
         desired_regressor=table,
         meshcat=meshcat,
-        log_period=integrator.log_period,
-        **analysis_logging(prepared, design, table),
+        log_period=prepared.integrator.log_period,
+        **({} if log_ports else analysis_logging(prepared, design, table)),
     )
+    return loop, duration
+
+
+def simulate_loop(
+    prepared: PreparedScenario, loop: ClosedLoop, duration: float
+) -> SimulationResult:
+    """Simulates a loop of :func:`design_loop` and completes its analysis
+    (the second half of :func:`simulate_design`)."""
     changes = prepared.true_arm.changes()
     result = Simulate(
-        loop, duration, prepared.q0, prepared.v0, integrator, plant_changes=changes
+        loop,
+        duration,
+        prepared.q0,
+        prepared.v0,
+        prepared.integrator,
+        plant_changes=changes,
     )
     note = _fixed_step_note(prepared, result, duration, len(changes))
     result.message = "; ".join(m for m in (result.message, note) if m)
     complete_analysis(prepared, loop, result)
-    return loop, result
+    return result
 
 
 def analysis_logging(prepared: PreparedScenario, design: str, table) -> dict:
