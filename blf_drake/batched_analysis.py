@@ -116,21 +116,21 @@ def lyapunov_series(
     return {"e": e, "r": r, "Ke": Ke, "V": V, "Vdot": Vdot, "tau": tau}
 
 
-def chi_ratios(
+def uncertain_dynamics(
     dynamics: BatchedInverseDynamics,
-    gains: ControlGains,
+    alpha: np.ndarray,
     q: np.ndarray,
     v: np.ndarray,
     qd: np.ndarray,
     qd_dot: np.ndarray,
     qd_ddot: np.ndarray,
 ) -> np.ndarray:
-    """‖χ‖ / (ρ1(‖e‖) ‖e‖ + ρ2(‖e‖) ‖r‖) at each row (0 where e = r = 0),
-    χ = ID(q, v, qd'' + α ė) + C(q, v) r − ID(qd, qd', qd'') of the arm in
-    ``dynamics`` (eq. (16); :func:`blf_drake.bounds.chi_ratio` per sample)."""
+    """χ = ID(q, v, qd'' + α ė) + C(q, v) r − ID(qd, qd', qd'') at each row,
+    of the arm in ``dynamics`` (eq. (16); :func:`blf_drake.dynamics.uncertain_dynamics`
+    per sample)."""
     e = qd - q
     e_dot = qd_dot - v
-    r = e_dot + gains.alpha * e
+    r = e_dot + alpha * e
     chi = np.empty_like(q)
     for start in range(0, len(q), BATCH):
         rows = slice(start, start + BATCH)
@@ -138,7 +138,7 @@ def chi_ratios(
         # symmetric bilinear for the Christoffel C, c(v + r/2) = c(v) + C(q, v) r
         # + c(r/2), so ID(q, v + r/2, a) − [c(r/2) + Fd r/2] is it.
         half = 0.5 * r[rows]
-        a = qd_ddot[rows] + gains.alpha * e_dot[rows]
+        a = qd_ddot[rows] + alpha * e_dot[rows]
         shifted, correction = dynamics.torque(
             dynamics.positions(q[rows]),
             np.stack([v[rows] + half, half]),
@@ -151,6 +151,24 @@ def chi_ratios(
             - correction
             - dynamics.torque(dynamics.positions(qd[rows]), qd_dot[rows], qd_ddot[rows])
         )
+    return chi
+
+
+def chi_ratios(
+    dynamics: BatchedInverseDynamics,
+    gains: ControlGains,
+    q: np.ndarray,
+    v: np.ndarray,
+    qd: np.ndarray,
+    qd_dot: np.ndarray,
+    qd_ddot: np.ndarray,
+) -> np.ndarray:
+    """‖χ‖ / (ρ1(‖e‖) ‖e‖ + ρ2(‖e‖) ‖r‖) at each row (0 where e = r = 0),
+    χ of :func:`uncertain_dynamics` (:func:`blf_drake.bounds.chi_ratio` per
+    sample)."""
+    chi = uncertain_dynamics(dynamics, gains.alpha, q, v, qd, qd_dot, qd_ddot)
+    e = qd - q
+    r = qd_dot - v + gains.alpha * e
     s = np.linalg.norm(e, axis=1)
     bound = rho(gains.rho1, s) * s + rho(gains.rho2, s) * np.linalg.norm(r, axis=1)
     norm_chi = np.linalg.norm(chi, axis=1)

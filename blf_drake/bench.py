@@ -32,8 +32,11 @@ loops the scenarios run.
   Drake's under RK3 and inside the barrier under RK2 at 1 kHz; the online
   regressor ≤ :data:`ONLINE_REGRESSOR_TARGET` inverse dynamics and the
   analysis ≤ :data:`ANALYSIS_TARGET` x the state-only run.
-- ``sweep_scaling`` is not measured here: ``sweep --workers`` is another
-  module's (the list is empty).
+- ``sweep_scaling`` (``--scaling``, :mod:`blf_drake.bench_sweep`): Monte
+  Carlo runs per second of ``sweep paper`` (tan, :data:`SWEEP_RUNS` runs of
+  :data:`SWEEP_SECONDS` s) with 1 and 2 worker processes, start-up
+  included; the target: 2 workers ≥ :data:`SWEEP_SPEEDUP_TARGET` x the runs
+  per second of 1 (empty without ``--scaling``).
 
 The JSON keys listed in :data:`CONTRACT` are a contract; extra keys may be
 added.
@@ -65,6 +68,7 @@ from blf_drake.bench_loops import (
     timing_validity,
 )
 from blf_drake.bench_report import format_report
+from blf_drake.bench_sweep import bench_sweep_scaling
 from blf_drake.limits import check_trajectory_limits
 from blf_drake.scenario import PreparedScenario, load_scenario, prepare
 
@@ -108,8 +112,10 @@ CONTRACT = {
     "yd_table": ("arm", "seconds"),
     "targets": ("target", "arm", "integrator", "value", "limit", "reached"),
     "analysis": ("arm", "ratio_to_state_only"),
+    "sweep_scaling": ("workers", "runs", "runs_per_second"),
 }
-#: Sections that may be empty (the rest always have rows).
+#: Sections that may be empty (the rest always have rows): sweep_scaling
+#: without ``--scaling``.
 OPTIONAL_SECTIONS = ("sweep_scaling",)
 
 #: Bench arm (the rows' ``arm``) → shipped scenario whose gains it runs.
@@ -129,6 +135,11 @@ RATIO_TARGET = 1.5
 ONLINE_REGRESSOR_TARGET = 10.0
 #: A run with its analysis against the state-only run.
 ANALYSIS_TARGET = 1.25
+#: ``sweep --workers 2`` against ``--workers 1``, runs per second.
+SWEEP_SPEEDUP_TARGET = 1.7
+#: The sweep of ``sweep_scaling``: runs, and seconds simulated per run.
+SWEEP_RUNS = 20
+SWEEP_SECONDS = 5.0
 
 
 def bench_scenarios(
@@ -153,6 +164,7 @@ def check_targets(
     closed_loop: list[dict],
     regressor: list[dict] | None = None,
     analysis_rows: list[dict] | None = None,
+    sweep_rows: list[dict] | None = None,
 ) -> list[dict]:
     """The targets, each with its measured value.
 
@@ -161,6 +173,8 @@ def check_targets(
     valid run); under RK2 at 1 kHz: "stable", the run ends inside the
     barrier; the ``online`` regressor ≤ :data:`ONLINE_REGRESSOR_TARGET`
     inverse dynamics. Every arm's analysis: ≤ :data:`ANALYSIS_TARGET`.
+    A sweep on more workers: ≥ :data:`SWEEP_SPEEDUP_TARGET` x the runs per
+    second of one (and the same records, none failed).
     """
 
     def target(name, row, integrator, value, limit, reached):
@@ -216,6 +230,11 @@ def check_targets(
                 "analysis_ratio_to_state_only", row, "", value, limit, value <= limit
             )
         )
+    for row in (sweep_rows or ())[1:]:
+        value, limit = row["speedup"], SWEEP_SPEEDUP_TARGET
+        reached = value >= limit and row["same_records"] and not row["failed"]
+        where = {"arm": f"{row['workers']} workers"}
+        targets.append(target("sweep_speedup", where, "", value, limit, reached))
     return targets
 
 
@@ -228,15 +247,19 @@ def run(quick: bool = False, scaling: bool = False) -> dict:
     closed_loop = bench_closed_loop(scenarios, tables, duration, repetitions)
     regressor = bench_regressor(scenarios, tables, 50 if quick else 1000, repetitions)
     analysis_rows = bench_analysis(scenarios, duration, repetitions)
+    sweep_rows = []
+    if scaling:
+        sweep_rows = bench_sweep_scaling(
+            4 if quick else SWEEP_RUNS, 0.2 if quick else SWEEP_SECONDS
+        )
     report = {
         "quick": quick,
         "closed_loop": closed_loop,
-        "targets": check_targets(closed_loop, regressor, analysis_rows),
+        "targets": check_targets(closed_loop, regressor, analysis_rows, sweep_rows),
         "regressor": regressor,
         "yd_table": yd_rows,
         "analysis": analysis_rows,
-        # Runs per second against workers: not measured (see the docstring).
-        "sweep_scaling": [],
+        "sweep_scaling": sweep_rows,
     }
     if scaling:
         report["scaling"] = bench_scaling(50 if quick else 1000, repetitions)
@@ -252,7 +275,9 @@ def main(argv: list[str] | None = None) -> int:
         "--quick", action="store_true", help="one repetition, short horizon"
     )
     parser.add_argument(
-        "--scaling", action="store_true", help="also random arms of 2 to 14 joints"
+        "--scaling",
+        action="store_true",
+        help="also random arms of 2 to 14 joints, and sweeps on 1 and 2 workers",
     )
     args = parser.parse_args(argv)
     report = run(quick=args.quick, scaling=args.scaling)

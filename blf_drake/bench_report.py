@@ -97,6 +97,7 @@ _TARGET_TEXT = {
     "analysis_ratio_to_state_only": (
         "run with its analysis {value:.2f} x state only (≤ {limit:g})"
     ),
+    "sweep_speedup": "sweep {value:.2f} x the runs per second of 1 (≥ {limit:g})",
 }
 
 
@@ -162,6 +163,25 @@ def format_report(report: dict) -> str:
             ],
         ),
     ]
+    if report.get("sweep_scaling"):
+        first = report["sweep_scaling"][0]
+        parts += [
+            "",
+            f"sweep (python -m blf_drake sweep {first['scenario']} --runs "
+            f"{first['runs']} --designs {' '.join(first['designs'])} --duration "
+            f"{first['duration_s']:g}; wall s, start-up included)",
+            _format(
+                report["sweep_scaling"],
+                [
+                    ("workers", "workers", "d"),
+                    ("runs", "runs", "d"),
+                    ("wall_s", "wall s", ".2f"),
+                    ("runs_per_second", "runs/s", ".3f"),
+                    ("speedup", "speedup", ".2f"),
+                    ("same_records", "same records", "s"),
+                ],
+            ),
+        ]
     if "scaling" in report:
         parts += ["", *_scaling_lines(report["scaling"])]
     return "\n".join(parts)

@@ -18,7 +18,10 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context
 
+from blf_drake import batched_analysis
+from blf_drake.batched_dynamics import BatchedInverseDynamics
 from blf_drake.control_law import ControlGains, rho
+from blf_drake.desired_regressor import sample_trajectory
 from blf_drake.dynamics import uncertain_dynamics
 from blf_drake.trajectories import DesiredTrajectory
 
@@ -37,28 +40,32 @@ class RhoEstimate:
 
 
 def _sample_region(plant, trajectory, Delta, alpha, r_max, duration, count, rng):
-    """Yields (e, r, χ) at random points of the reachable region.
+    """(e, r, χ), each (count, n), at random points of the reachable region.
 
     The bound must hold for every mix of ‖e‖ and ‖r‖, so their sizes are
     drawn independently and uniformly (a uniform draw in the 2n-dimensional
     region would put nearly every sample at its surface, where ‖r‖ ≈ r_max
     lets ρ2 hide what only ρ1 can cover when r is small); a tenth of the
-    samples have r = 0 and a tenth e = 0.
+    samples have r = 0 and a tenth e = 0. χ of the plant's default
+    parameters, for all samples at once
+    (:func:`blf_drake.batched_analysis.uncertain_dynamics`).
     """
     n = len(Delta)
-    context = plant.CreateDefaultContext()
+    times = np.empty(count)
+    e, r = np.zeros((count, n)), np.zeros((count, n))
     for k in range(count):
-        t = rng.uniform(0.0, duration)
-        qd, qd_dot, qd_ddot = trajectory.Eval(t)
-        e = rng.uniform(-1.0, 1.0, n) * Delta * rng.uniform()
+        times[k] = rng.uniform(0.0, duration)
+        e[k] = rng.uniform(-1.0, 1.0, n) * Delta * rng.uniform()
         direction = rng.standard_normal(n)
-        r = direction / np.linalg.norm(direction) * r_max * rng.uniform()
-        if k % 10 == 0:
-            r[:] = 0.0
-        elif k % 10 == 1:
-            e[:] = 0.0
-        q, v = qd - e, qd_dot - (r - alpha * e)
-        yield e, r, uncertain_dynamics(plant, context, q, v, qd, qd_dot, qd_ddot, alpha)
+        r[k] = direction / np.linalg.norm(direction) * r_max * rng.uniform()
+    r[0::10] = 0.0
+    e[1::10] = 0.0
+    qd, qd_dot, qd_ddot = sample_trajectory(trajectory, times)
+    q, v = qd - e, qd_dot - (r - alpha * e)
+    chi = batched_analysis.uncertain_dynamics(
+        BatchedInverseDynamics(plant), alpha, q, v, qd, qd_dot, qd_ddot
+    )
+    return e, r, chi
 
 
 def estimate_rho(
@@ -82,14 +89,12 @@ def estimate_rho(
     worst ratio is then measured on as many fresh samples.
     """
     rng = np.random.default_rng(seed)
-    samples = list(
-        _sample_region(
-            plant, trajectory, Delta, alpha, r_max, duration, num_samples, rng
-        )
+    e, r, chi = _sample_region(
+        plant, trajectory, Delta, alpha, r_max, duration, num_samples, rng
     )
-    a = np.array([np.linalg.norm(e) for e, _, _ in samples])
-    b = np.array([np.linalg.norm(r) for _, r, _ in samples])
-    c = np.array([np.linalg.norm(chi) for _, _, chi in samples])
+    a = np.linalg.norm(e, axis=1)
+    b = np.linalg.norm(r, axis=1)
+    c = np.linalg.norm(chi, axis=1)
 
     # With r = 0 only ρ1 can cover χ: ρ1 ≥ max ‖χ‖/‖e‖ there.
     rho1_min = float(np.max(c[b == 0] / a[b == 0], initial=0.0))
@@ -109,16 +114,14 @@ def estimate_rho(
     rho1 = float(fine[int(np.argmin([cost(x) for x in fine]))])
     rho1, rho2 = margin * rho1, margin * rho2_for(rho1)
 
-    check = list(
-        _sample_region(
-            plant, trajectory, Delta, alpha, r_max, duration, num_samples, rng
-        )
+    e, r, chi = _sample_region(
+        plant, trajectory, Delta, alpha, r_max, duration, num_samples, rng
     )
-    worst = max(
-        np.linalg.norm(chi) / (rho1 * np.linalg.norm(e) + rho2 * np.linalg.norm(r))
-        for e, r, chi in check
-        if np.any(e) or np.any(r)
+    some = np.any(e, axis=1) | np.any(r, axis=1)
+    bound = rho1 * np.linalg.norm(e[some], axis=1) + rho2 * np.linalg.norm(
+        r[some], axis=1
     )
+    worst = np.max(np.linalg.norm(chi[some], axis=1) / bound)
     return RhoEstimate(rho1, rho2, margin, r_max, num_samples, float(worst))
 
 

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import pickle
+import threading
 import traceback
 from collections.abc import Callable, Iterable
 from concurrent.futures import Executor
@@ -205,20 +207,27 @@ class Task(NamedTuple):
         return f"run {self.run} {self.design}"
 
 
-def draw_run(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, dict]:
+def draw_run(
+    scenario: Scenario,
+    seed: int,
+    run: int,
+    prepared: PreparedScenario | None = None,
+) -> tuple[Scenario, dict]:
     """Run ``run`` of the sweep: the scenario with its draws, and the draws.
 
     A function of (scenario, seed, run) only, through
     ``numpy.random.default_rng([seed, run])``, so every executor gives
     every run the same draws. See :class:`blf_drake.scenario.SweepConfig`.
+    ``prepared``: ``prepare(scenario)``, if at hand (else made here).
     """
     rng = np.random.default_rng([seed, run])
     drawn = copy.deepcopy(scenario)
     config = scenario.sweep
     check_sweep(config)
+    if prepared is None and (config.initial_error > 0 or config.true_theta_spread):
+        prepared = prepare(scenario)
     draws: dict = {}
     if config.initial_error > 0:
-        prepared = prepare(scenario)
         Delta = prepared.Delta
         e0 = rng.uniform(-1.0, 1.0, Delta.size) * config.initial_error * Delta
         qd0 = prepared.trajectory.Eval(0.0)[0]
@@ -231,7 +240,7 @@ def draw_run(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, dict]:
     spread = config.true_theta_spread
     if spread != 0.0:
         # One draw per part: bodies, joints, then actuators with a rotor.
-        count = true_theta_parts(prepare(scenario).plant).total
+        count = true_theta_parts(prepared.plant).total
         scales = rng.uniform(1.0 - spread, 1.0 + spread, count)
         drawn.faults.true_theta_scale = scales.tolist()
         draws["true_theta_scale"] = drawn.faults.true_theta_scale
@@ -240,6 +249,34 @@ def draw_run(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, dict]:
         drawn.faults.noise_seed = noise_seed
         draws["noise_seed"] = noise_seed
     return drawn, draws
+
+
+#: Per thread: its last sweep scenario and that prepared (see
+#: :func:`prepared_once`). Not shared between threads: a prepared scenario's
+#: plant, regressor and Yd table hold scratch space its runs write to.
+_PREPARED = threading.local()
+
+
+def prepared_once(scenario: Scenario) -> PreparedScenario:
+    """``prepare(scenario)``, made once per process for a sweep's scenario.
+
+    A worker runs many tasks of one sweep, each sent the scenario anew (a
+    copy): it is known by its pickled bytes. Its draws are prepared
+    ``like`` it (:func:`blf_drake.scenario.prepare`), so the arm is parsed,
+    ρ estimated and the Yd table built once per worker (per thread), not
+    once per task.
+    """
+    key = pickle.dumps(scenario)
+    if getattr(_PREPARED, "key", None) != key:
+        _PREPARED.key, _PREPARED.prepared = None, None  # released first
+        _PREPARED.prepared = prepare(scenario)
+        _PREPARED.key = key
+    return _PREPARED.prepared
+
+
+def forget_prepared() -> None:
+    """Releases this thread's :func:`prepared_once` (its plant and tables)."""
+    _PREPARED.key, _PREPARED.prepared = None, None
 
 
 def run_one(
@@ -259,8 +296,9 @@ def run_one(
     record: dict = {"run": run, "design": design}
     try:
         with deadline(run_timeout):
-            drawn, record["draws"] = draw_run(scenario, settings.seed, run)
-            prepared = prepare(drawn)
+            base = prepared_once(scenario)
+            drawn, record["draws"] = draw_run(scenario, settings.seed, run, base)
+            prepared = prepare(drawn, like=base)
             result = run_design(prepared, design, settings.duration)
             record["report"] = report_design(prepared, result)
     except RunTimeout:
@@ -340,8 +378,10 @@ def run_sweep(
     failure of the machinery is no record: the task is retried, and what
     could not be run raises :class:`SweepIncompleteError` at the end.
     """
-    prepared = prepare(scenario)  # checks the scenario once, before any task
-    draw_run(scenario, seed, 0)  # and its sweep section
+    # Checks the scenario and its sweep section once, before any task (and
+    # is the one a serial sweep's runs are prepared like).
+    prepared = prepared_once(scenario)
+    draw_run(scenario, seed, 0, prepared)
     names = tuple(prepared.design_names if designs is None else designs)
     for name in names:
         if name not in prepared.design_names:
@@ -402,6 +442,7 @@ def run_sweep(
             out.close()
         if pool is not None:
             pool.close()
+        forget_prepared()
     wanted = set(names)
     ran = sorted(
         (r for r in records if r["run"] < runs and r["design"] in wanted),

@@ -37,6 +37,17 @@ class SweepSettings:
     designs: tuple[str, ...]
 
 
+def without_timing(records: list[dict]) -> list[dict]:
+    """Copies of ``records`` without what depends on the machine (each
+    report's ``wall_time_s``): what two sweeps of one experiment share."""
+    out = []
+    for record in records:
+        record = json.loads(json.dumps(record))
+        record.get("report", {}).pop("wall_time_s", None)
+        out.append(record)
+    return out
+
+
 def scenario_content(scenario: Scenario) -> dict:
     """The scenario's values as JSON data, without those of :data:`_NOT_CONTENT`
     (Drake's model directives as their YAML)."""

@@ -18,6 +18,7 @@ from blf_drake.bench import (
     INTEGRATORS,
     ONLINE_REGRESSOR_TARGET,
     RATIO_TARGET,
+    SWEEP_SPEEDUP_TARGET,
     TARGET_ARMS,
     PythonFloorController,
     check_targets,
@@ -61,8 +62,22 @@ def test_json_has_every_contract_key(quick_report):
         for row in report[section]:
             assert set(keys) <= set(row), (section, set(keys) - set(row))
     assert {"n", "p", "controller_eval_us"} <= set(report["scaling"][0])
-    # Not measured by the bench (sweeps are another module's): present, empty.
-    assert report["sweep_scaling"] == []
+
+
+def test_sweep_scaling_rows_add_up(quick_report):
+    """One row per worker count, runs per second = runs / wall time, the
+    same records from every worker count (they depend on seed and run only)."""
+    report, stdout = quick_report
+    rows = report["sweep_scaling"]
+    assert [row["workers"] for row in rows] == [1, 2]
+    for row in rows:
+        assert row["runs"] == 4 and row["simulations"] == 4 and row["failed"] == 0
+        assert row["runs_per_second"] == pytest.approx(row["runs"] / row["wall_s"])
+        assert row["same_records"] is True
+    assert rows[1]["speedup"] == pytest.approx(
+        rows[1]["runs_per_second"] / rows[0]["runs_per_second"]
+    )
+    assert "sweep (python -m blf_drake sweep paper --runs 4" in stdout
 
 
 def test_every_arm_and_integrator_is_measured(quick_report):
@@ -156,8 +171,13 @@ def test_targets_cover_each_arm_and_integrator(quick_report):
     assert limits["ratio_to_drake_idc"] == RATIO_TARGET == 1.5
     assert limits["online_regressor"] == ONLINE_REGRESSOR_TARGET == 10.0
     assert limits["analysis_ratio_to_state_only"] == ANALYSIS_TARGET == 1.25
+    assert cases("sweep_speedup") == {("2 workers", "")}
+    assert limits["sweep_speedup"] == SWEEP_SPEEDUP_TARGET == 1.7
     assert report["targets"] == check_targets(
-        report["closed_loop"], report["regressor"], report["analysis"]
+        report["closed_loop"],
+        report["regressor"],
+        report["analysis"],
+        report["sweep_scaling"],
     )
     assert "targets" in stdout and "online regressor" in stdout
 

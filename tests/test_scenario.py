@@ -4,6 +4,7 @@ Each bad input must be refused before any simulation with a ScenarioError
 naming the field and the value.
 """
 
+import copy
 import math
 from pathlib import Path
 
@@ -346,3 +347,32 @@ def test_run_must_end_by_the_last_knot():
         ),
         r"duration = 3.0: the trajectory's last knot is at 1 s",
     )
+
+
+def test_prepare_like_reuses_what_follows_from_the_model_only():
+    """A scenario that differs in its initial state, θ̂(0) and true arm (what a
+    sweep draws) is prepared with the plant, ρ estimate and Yd tables of one
+    prepared before; its values are those of a fresh ``prepare``. Another
+    bound Δ (which ρ depends on) is prepared afresh."""
+    base = prepare(load_scenario("iiwa14"))
+    drawn = copy.deepcopy(base.scenario)
+    drawn.initial_state.q = (np.asarray(base.q0) + 0.01).tolist()
+    drawn.theta_hat0_scale = 0.5
+    drawn.faults.true_theta_scale = [1.2]
+    like = prepare(drawn, like=base)
+    fresh = prepare(drawn)
+    assert like.plant is base.plant and like.rho_estimate is base.rho_estimate
+    assert fresh.plant is not base.plant
+    np.testing.assert_array_equal(like.q0, fresh.q0)
+    for name in ("rho1", "rho2", "Gamma", "Kr"):
+        np.testing.assert_allclose(
+            getattr(like.gains, name), getattr(fresh.gains, name), rtol=1e-12
+        )
+    assert like.desired_regressor(0.5) is base.desired_regressor(0.5)
+    other = copy.deepcopy(drawn)
+    other.controller.Delta = [d * 0.9 for d in other.controller.Delta]
+    apart = prepare(other, like=base)
+    assert apart.plant is not base.plant
+    assert apart.desired_regressor(0.5) is not base.desired_regressor(0.5)
+    with pytest.raises(ValueError, match="another model"):
+        apart.share_tables(base)

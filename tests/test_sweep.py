@@ -12,9 +12,11 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 from blf_drake import sweep as sweep_module
 from blf_drake.cli import main
+from blf_drake.desired_regressor import DesiredRegressorTable
 from blf_drake.faults import Faults, MeasurementNoise, add_payload, noise_sample
 from blf_drake.scenario import (
     ScenarioError,
+    check,
     find_scenario,
     load_scenario,
     parse_scenario,
@@ -23,21 +25,12 @@ from blf_drake.scenario import (
     run_design,
 )
 from blf_drake.sweep import draw_run, run_sweep
+from blf_drake.sweep_records import without_timing
 from blf_drake.sweep_summary import summarize
 
 DURATION = 0.3
 DESIGNS = ("tan", "idc_nominal")
 COMPARE = find_scenario("compare").read_text()
-
-
-def without_timing(records):
-    """Records minus what depends on the machine (wall time)."""
-    out = []
-    for record in records:
-        record = json.loads(json.dumps(record))
-        record.get("report", {}).pop("wall_time_s", None)
-        out.append(record)
-    return out
 
 
 def sweep(executor=None, path=None, runs=3):
@@ -250,3 +243,37 @@ def test_payload_adds_m_JpT_Jp_to_the_mass_matrix(two_link_plant):
     )
     with pytest.raises(ValueError, match=r"payload mass = -1.0: must be >= 0"):
         add_payload(plant, context, link, -1.0, p_BoP_B)
+
+
+def test_a_sweep_prepares_its_arm_once_and_its_runs_as_if_fresh(monkeypatch):
+    """A serial sweep of 3 runs parses the arm and builds the Yd table once
+    (every run of a worker is prepared like the scenario, which its draws
+    leave as it is); each record is the one a fresh ``prepare`` of the drawn
+    scenario gives."""
+    parsed, tables = [], []
+    real_plant, real_table = check.make_plant, DesiredRegressorTable.__init__
+
+    def counting_plant(source):
+        parsed.append(source)
+        return real_plant(source)
+
+    def counting_table(self, *args, **kwargs):
+        tables.append(args)
+        real_table(self, *args, **kwargs)
+
+    monkeypatch.setattr(check, "make_plant", counting_plant)
+    monkeypatch.setattr(DesiredRegressorTable, "__init__", counting_table)
+    records = sweep(runs=3)
+    assert len(records) == 3 * len(DESIGNS)
+    assert len(parsed) == 1 and len(tables) == 1
+    scenario = load_scenario("compare")
+    parsed.clear()
+    for record in records[-2:]:
+        drawn, draws = draw_run(scenario, 7, record["run"], prepare(scenario))
+        fresh = prepare(drawn)
+        report = report_design(fresh, run_design(fresh, record["design"], DURATION))
+        assert draws == record["draws"]
+        assert without_timing([{"report": report}])[0]["report"] == (
+            without_timing([record])[0]["report"]
+        )
+    assert len(parsed) == 4  # each fresh run: its own arm, twice

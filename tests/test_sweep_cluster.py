@@ -34,21 +34,13 @@ from blf_drake.sweep_cluster import (
     SchedulerSpec,
     parse_scheduler,
 )
+from blf_drake.sweep_records import without_timing
 from blf_drake.sweep_tasks import deadline
 
 DURATION = 0.4
 DESIGNS = ("tan", "const")
 RUNS = 3
 SEED = 5
-
-
-def without_timing(records):
-    """Records minus what depends on the machine (wall time)."""
-    out = []
-    for record in json.loads(json.dumps(records)):
-        record.get("report", {}).pop("wall_time_s", None)
-        out.append(record)
-    return out
 
 
 def file_records(path):

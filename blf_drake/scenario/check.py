@@ -49,11 +49,20 @@ from blf_drake.scenario.values import checked, finite_number
 from blf_drake.simulation import IntegratorSettings, integration_schemes
 
 
-def prepare(scenario: Scenario) -> PreparedScenario:
+def prepare(
+    scenario: Scenario, *, like: PreparedScenario | None = None
+) -> PreparedScenario:
     """Checks every value of ``scenario`` against its arm; builds its objects.
 
     Loads the arm model (to learn n and p) but simulates nothing. Every
     error, a wrong type set in Python included, is a ScenarioError.
+
+    ``like``: a scenario prepared before. Where ``scenario`` has the same arm,
+    regressor, trajectory, controller and duration
+    (:meth:`PreparedScenario.same_model`; e.g. a sweep's draw of it, which
+    changes the initial state, θ̂(0) and the true arm only), its plant, ρ
+    estimate and Yd tables are used, not built again: they follow from
+    those alone. Otherwise ``like`` is ignored.
     """
     check_types(scenario)
     s = scenario
@@ -69,7 +78,8 @@ def prepare(scenario: Scenario) -> PreparedScenario:
     sample_period = _sample_period(c)
     check_sweep(s.sweep)
 
-    plant = make_plant(s.arm_source())
+    reused = like if like is not None and like.same_model(s) else None
+    plant = make_plant(s.arm_source()) if reused is None else reused.plant
     n = plant.num_velocities()
     regressor = checked(MakeRegressor, plant, s.regressor)
     p = regressor.num_parameters
@@ -98,15 +108,19 @@ def prepare(scenario: Scenario) -> PreparedScenario:
     if margin < 1.0:
         raise ScenarioError(f"controller.rho_margin = {margin}: must be >= 1")
     if c.rho == "auto":
-        rho_estimate = estimate_rho(
-            plant,
-            trajectory,
-            Delta,
-            alpha,
-            kn,
-            s.duration,
-            r_max=r_max,
-            margin=margin,
+        rho_estimate = (
+            reused.rho_estimate
+            if reused is not None
+            else estimate_rho(
+                plant,
+                trajectory,
+                Delta,
+                alpha,
+                kn,
+                s.duration,
+                r_max=r_max,
+                margin=margin,
+            )
         )
         rho1 = [rho_estimate.rho1, 0.0]
         rho2 = [rho_estimate.rho2, 0.0]
@@ -141,7 +155,7 @@ def prepare(scenario: Scenario) -> PreparedScenario:
                 f"initial_state.q[{i}] = {q0[i]}: the initial error |e_{i + 1}(0)| = "
                 f"{abs(e0[i]):.6g} must be < controller.Delta[{i}] = {Delta[i]}"
             )
-    return PreparedScenario(
+    prepared = PreparedScenario(
         s,
         trajectory,
         gains,
@@ -158,6 +172,9 @@ def prepare(scenario: Scenario) -> PreparedScenario:
         faults=faults,
         true_arm=prepare_true_arm(s.faults, plant, s.duration, vector),
     )
+    if reused is not None:
+        prepared.share_tables(reused)
+    return prepared
 
 
 def _integrator_settings(sim: SimulatorSettingsConfig) -> IntegratorSettings:

@@ -6,6 +6,8 @@ import math
 import typing
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
+from pydrake.multibody.parsing import ModelDirectives
 from pydrake.multibody.plant import MultibodyPlant
 
 from blf_drake.barriers import GainDesign
@@ -77,7 +79,39 @@ class PreparedScenario:
         self._tables[duration] = table
         return table
 
+    def same_model(self, scenario: Scenario) -> bool:
+        """Whether ``scenario`` has this one's arm, regressor, trajectory,
+        controller, duration and way of computing Yd: what the plant, the ρ
+        estimate and the Yd tables follow from (see ``prepare(like=...)``)."""
+        return _model_fields(self.scenario) == _model_fields(scenario)
+
+    def share_tables(self, other: "PreparedScenario") -> None:
+        """Uses (and adds to) ``other``'s Yd tables: for a scenario of the
+        same model (:meth:`same_model`)."""
+        if not other.same_model(self.scenario):
+            raise ValueError(
+                f"scenario {self.scenario.name} has another model than "
+                f"{other.scenario.name}: its Yd tables are its own"
+            )
+        self._tables = other._tables
+
     @property
     def design_names(self) -> list[str]:
         """Every design, gain designs and baselines, in the scenario's order."""
         return list(self.scenario.controller.designs)
+
+
+def _model_fields(s: Scenario) -> tuple:
+    # Drake's ModelDirective has no ==: the directives compare as their YAML.
+    directives = yaml_dump_typed(ModelDirectives(directives=s.directives))
+    return (
+        s.arm,
+        directives,
+        s.package_map,
+        s.folder,
+        s.regressor,
+        s.trajectory,
+        s.controller,
+        s.duration,
+        s.simulator.desired_regressor,
+    )
