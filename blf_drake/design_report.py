@@ -228,7 +228,7 @@ def format_report(result: DesignResult) -> str:
 
 def check_outputs(write: Path | None, json_path: Path | None, plots: Path | None):
     """Refuses unwritable output paths before anything is computed."""
-    from blf_drake.cli import check_output_path  # cli imports this module's caller
+    from blf_drake.cli_arguments import check_output_path
 
     check_output_path(write, "--write")
     check_output_path(json_path, "--json")
