@@ -108,7 +108,7 @@ def theorem_check(
 
     χ is the true arm's: ``true_arm`` is [(t_0 = 0, context), (t_1,
     context), …], contexts of ``plant`` holding the true parameters in force
-    from each t_k on (:meth:`blf_drake.faults.TrueArm.segments`; a sample at
+    from each t_k on (:meth:`blf_drake.true_arm.TrueArm.segments`; a sample at
     exactly t_k > 0 is the one before the change); empty: the plant's
     default parameters throughout.
 

@@ -33,8 +33,8 @@ from blf_drake.controller import DeclareControllerInputPorts
 from blf_drake.desired_regressor import DesiredRegressorTable
 from blf_drake.diagram import ClosedLoop, ConnectClosedLoop, MakeArmPlant
 from blf_drake.dynamics import inverse_dynamics
+from blf_drake.integrators import IntegratorSettings
 from blf_drake.scenario import PreparedScenario, build_loop
-from blf_drake.simulation import IntegratorSettings
 from blf_drake.trajectories import DesiredTrajectory, DesiredTrajectorySource
 
 INTEGRATORS = {

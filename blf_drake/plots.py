@@ -1,6 +1,7 @@
-"""Figures of a scenario's runs: tracking errors against ±Δ, torques, θ̂,
-the Lyapunov function with the paper's bound on V̇, the gain designs and the
-certified error bounds.
+"""Figures of a scenario's runs over time: tracking errors against ±Δ,
+torques, θ̂, and the Lyapunov function with the paper's bound on V̇; and
+:func:`write_scenario_figures`, which writes them with the figures of the
+gain designs (:mod:`blf_drake.gain_plots`).
 
 Every function returns a :class:`matplotlib.figure.Figure` built without
 pyplot, so it works headless (``savefig`` renders with Agg) and shows inline
@@ -11,7 +12,8 @@ tracking error from qd − q, and has no Lyapunov figure.
 Axes are in the joints' own units (rad and N·m; m and N on a prismatic
 joint: pass ``joint_units`` from :func:`blf_drake.limits.joint_units`), and
 every θ entry is titled with what it is and its unit
-(:func:`parameter_description`).
+(:func:`parameter_description`). The layout they share (colours, axes
+grids, the legend, the zoom inset) is in :mod:`blf_drake.plot_layout`.
 """
 
 from __future__ import annotations
@@ -22,183 +24,32 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
 from blf_drake import limits
-from blf_drake.analysis import lyapunov_rate_bound, tracking_error_of
-from blf_drake.barriers import GainDesign
+from blf_drake.analysis import lyapunov_rate_bound
 from blf_drake.control_law import ControlGains
 from blf_drake.diagram import MakeArmPlant, MakeRegressor
+from blf_drake.gain_plots import plot_certified_bounds, plot_gain_designs
 from blf_drake.parameter_labels import (
     parameter_description,
     parameter_note,
     prismatic_joints,
 )
+from blf_drake.plot_layout import (
+    DPI,
+    axes_grid,
+    figure_legend,
+    per_joint_figure,
+    run_tracking_error,
+    units_per_joint,
+    zoom_on_peak,
+)
 from blf_drake.scenario import PreparedScenario
 from blf_drake.simulation import SimulationResult
 
-#: One colour per design in every figure (const, the baseline, in red).
-DESIGN_COLORS = {"log": "tab:blue", "tan": "tab:green", "const": "tab:red"}
-DPI = 120
 _LYAPUNOV_SIGNALS = ("e", "r", "Ke", "V", "Vdot")
-#: (position, force) unit of a joint unless told otherwise: a revolute one.
-REVOLUTE_UNITS = ("rad", "N·m")
-
-
-def _color(name: str, index: int) -> str:
-    return DESIGN_COLORS.get(name, f"C{index + 3}")
-
-
-def _label(name: str, result: SimulationResult) -> str:
-    return name if result.status == "ok" else f"{name} ({result.status})"
-
-
-def _tracking_error(result: SimulationResult) -> np.ndarray:
-    return tracking_error_of(result) if result.e is None else result.e
-
-
-def _axes_grid(fig: Figure, count: int, ncols: int) -> list:
-    """``count`` axes sharing t in rows of ``ncols``, t labelled at the bottom."""
-    nrows = math.ceil(count / ncols)
-    grid = fig.subplots(nrows, ncols, sharex=True, squeeze=False).ravel()
-    for ax in grid[count:]:
-        ax.set_visible(False)
-    for j, ax in enumerate(grid[:count]):
-        if j + ncols >= count:  # nothing visible below it
-            ax.set_xlabel("t [s]")
-            ax.xaxis.set_tick_params(labelbottom=True)
-    return list(grid[:count])
-
-
-def _joint_axes(fig: Figure, n: int) -> list:
-    """One axes per joint: a column, or a grid beyond four joints."""
-    return _axes_grid(fig, n, 1 if n <= 4 else math.ceil(math.sqrt(n)))
-
-
-def _units(joint_units: Sequence[tuple[str, str]] | None, n: int) -> list:
-    return list(joint_units) if joint_units is not None else [REVOLUTE_UNITS] * n
-
-
-def _per_joint_figure(
-    results: Mapping[str, SimulationResult],
-    signal,
-    ylabel: str,
-    title: str,
-    units: Sequence[str],
-) -> tuple[Figure, list]:
-    """One axes per joint; ``ylabel`` is formatted with the joint's ``i``
-    (from 1) and ``unit``."""
-    n = next(iter(results.values())).q.shape[1]
-    fig = Figure(figsize=(8.0, 1.4 + 2.6 * min(n, 4)), layout="constrained")
-    axes = _joint_axes(fig, n)
-    for index, (name, result) in enumerate(results.items()):
-        if len(result.t) == 0:
-            continue
-        y = signal(result)
-        for i, ax in enumerate(axes):
-            ax.plot(
-                result.t,
-                y[:, i],
-                color=_color(name, index),
-                lw=1.0,
-                label=_label(name, result),
-            )
-            if result.status == "barrier_crossed":
-                ax.scatter(result.t[-1], y[-1, i], marker="x", color="k", zorder=3)
-    for i, ax in enumerate(axes):
-        ax.set_ylabel(ylabel.format(i=i + 1, unit=units[i]))
-        ax.grid(alpha=0.3)
-    fig.suptitle(title)
-    return fig, axes
-
-
-def _figure_legend(fig: Figure, ax, ncols: int | None = None) -> None:
-    """One legend for every axes, below them, where it hides no data."""
-    handles, labels = ax.get_legend_handles_labels()
-    fig.legend(
-        handles,
-        labels,
-        loc="outside lower center",
-        # At most four entries a row: with every baseline of a comparison
-        # (eight entries) one row is wider than the figure.
-        ncols=ncols or min(len(labels), 4),
-        fontsize="small",
-        frameon=False,
-    )
-
-
-#: Extra room made above (or below) the data for a zoom inset, as a fraction
-#: of the data's range, and where the inset sits (axes fractions).
-_INSET_ROOM = 0.6
-_INSET_SIZE = (0.3, 0.26)
-
-
-def _zoom_on_peak(ax, bound: float) -> None:
-    """Insets a zoom on the largest excursion of e_i toward ±Δ_i.
-
-    Over a whole run the designs' curves lie on top of each other; they part
-    only where |e_i| nears Δ_i, which is where the barrier acts. The inset
-    sits in room made beside the data on the side of the peak; its time
-    ticks are labelled on its far side (above an inset over the data), clear
-    of the ±Δ line and of the lines joining it to the zoomed box.
-    """
-    lines = [line for line in ax.get_lines() if line.get_linestyle() == "-"]
-    peaks = [np.abs(line.get_ydata()).max(initial=0.0) for line in lines]
-    if not peaks or max(peaks) < 0.9 * bound:
-        return
-    line = lines[int(np.argmax(peaks))]
-    t, y = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
-    k = int(np.argmax(np.abs(y)))
-    sign = 1.0 if y[k] > 0 else -1.0
-    near = sign * y > 0.8 * bound
-    lo, hi = k, k
-    while lo > 0 and near[lo - 1]:
-        lo -= 1
-    while hi < len(t) - 1 and near[hi + 1]:
-        hi += 1
-    pad = max(0.5 * (t[hi] - t[lo]), 0.01 * (t[-1] - t[0]))
-    top = max(peaks[int(np.argmax(peaks))], bound)
-    window = sign * np.array([0.8 * bound, top + 0.15 * (top - 0.8 * bound)])
-
-    y0, y1 = ax.get_ylim()
-    room = _INSET_ROOM * (y1 - y0)
-    ax.set_ylim((y0, y1 + room) if sign > 0 else (y0 - room, y1))
-    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
-    width, height = _INSET_SIZE
-    data_share = 1.0 / (1.0 + _INSET_ROOM)  # of the axes' height
-    # Above the data with its labels on top, or below it with them beneath.
-    box_y = data_share + 0.01 if sign > 0 else 1.0 - data_share - 0.01 - height
-
-    def covered(box_x: float) -> int:
-        count = 0
-        for other in lines:
-            u = (np.asarray(other.get_xdata()) - x0) / (x1 - x0)
-            v = (np.asarray(other.get_ydata()) - y0) / (y1 - y0)
-            inside = (u > box_x) & (u < box_x + width)
-            inside &= (v > box_y) & (v < box_y + height)
-            count += int(inside.sum())
-        return count
-
-    # Where its tick labels stay inside the axes: clear of the axes' own
-    # y labels on the left, of the figure's edge on the right.
-    box_x = min((0.62, 0.36, 0.1), key=covered)
-    inset = ax.inset_axes([box_x, box_y, width, height])
-    for other in lines:
-        inset.plot(
-            other.get_xdata(), other.get_ydata(), color=other.get_color(), lw=1.0
-        )
-    inset.axhline(sign * bound, color="k", ls="--", lw=0.9)
-    inset.set_xlim(t[lo] - pad, t[hi] + pad)
-    inset.set_ylim(sorted(window))
-    if sign > 0:
-        inset.xaxis.tick_top()
-    inset.tick_params(labelsize="x-small")
-    inset.xaxis.set_major_locator(MaxNLocator(nbins=3))
-    # No label at the inset's corners, where the joining lines arrive.
-    inset.yaxis.set_major_locator(MaxNLocator(nbins=3, prune="both"))
-    ax.indicate_inset_zoom(inset, edgecolor="0.4")
 
 
 def plot_tracking_errors(
@@ -213,9 +64,13 @@ def plot_tracking_errors(
     ``joint_units``: (position, force) units per joint (default rad, N·m).
     """
     n = len(np.atleast_1d(Delta))
-    units = [u[0] for u in _units(joint_units, n)]
-    fig, axes = _per_joint_figure(
-        results, _tracking_error, "e_{i} [{unit}]", f"{title}: tracking errors", units
+    units = [u[0] for u in units_per_joint(joint_units, n)]
+    fig, axes = per_joint_figure(
+        results,
+        run_tracking_error,
+        "e_{i} [{unit}]",
+        f"{title}: tracking errors",
+        units,
     )
     for ax, bound in zip(axes, np.asarray(Delta, dtype=float), strict=True):
         for sign in (1.0, -1.0):
@@ -226,8 +81,8 @@ def plot_tracking_errors(
                 lw=0.9,
                 label="±Δ" if sign > 0 else "_nolegend_",
             )
-        _zoom_on_peak(ax, bound)
-    _figure_legend(fig, axes[0])
+        zoom_on_peak(ax, bound)
+    figure_legend(fig, axes[0])
     return fig
 
 
@@ -238,11 +93,11 @@ def plot_torques(
 ) -> Figure:
     """τ_i(t) of every design, one axes per joint (a force on a prismatic one)."""
     n = next(iter(results.values())).q.shape[1]
-    units = [u[1] for u in _units(joint_units, n)]
-    fig, axes = _per_joint_figure(
+    units = [u[1] for u in units_per_joint(joint_units, n)]
+    fig, axes = per_joint_figure(
         results, lambda r: r.tau, "τ_{i} [{unit}]", f"{title}: control torques", units
     )
-    _figure_legend(fig, axes[0])
+    figure_legend(fig, axes[0])
     return fig
 
 
@@ -274,7 +129,7 @@ def plot_parameter_estimates(
         figsize=(2.4 * ncols + 2.0, 1.4 + (1.35 if many else 2.1) * nrows),
         layout="constrained",
     )
-    grid = _axes_grid(fig, p, ncols)
+    grid = axes_grid(fig, p, ncols)
     small = "x-small" if many else "small"
     prismatic = prismatic_joints(plant)
     for j, ax in enumerate(grid):
@@ -340,109 +195,8 @@ def plot_lyapunov(result: SimulationResult, gains: ControlGains, title: str) -> 
     ax_Vdot.set_xlabel("t [s]")
     for ax in (ax_V, ax_Vdot):
         ax.grid(alpha=0.3)
-    _figure_legend(fig, ax_Vdot)
+    figure_legend(fig, ax_Vdot)
     fig.suptitle(f"{title}: Lyapunov function, design {result.design}")
-    return fig
-
-
-def plot_gain_designs(
-    designs: Mapping[str, GainDesign],
-    joint: int = 0,
-    title: str = "",
-    joint_units: Sequence[tuple[str, str]] | None = None,
-) -> Figure:
-    """Ke(e) (log scale) and the barrier term of V against e/Δ, for one joint."""
-    s = np.linspace(-0.995, 0.995, 399)
-    fig = Figure(figsize=(10.0, 4.2), layout="constrained")
-    ax_K, ax_U = fig.subplots(1, 2, sharex=True)
-    n = next(iter(designs.values())).k.size
-    position, force = _units(joint_units, n)[joint]
-    for index, (name, design) in enumerate(designs.items()):
-        e = np.zeros((s.size, design.k.size))
-        e[:, joint] = s * design.Delta[joint]
-        gain = design.gain(e)[:, joint]
-        # The other joints are at e = 0, where every barrier term is 0.
-        term = design.potential(e)
-        label = f"{name}, k = {design.k[joint]:g}"
-        ax_K.plot(s, gain, color=_color(name, index), label=label)
-        ax_U.plot(s, term, color=_color(name, index), label=label)
-    ax_K.set_yscale("log")
-    ax_K.set_ylabel(f"Ke_{joint + 1}(e) [{force}/{position}]")
-    ax_U.set_ylabel(f"barrier term of V, joint {joint + 1} [J]")
-    # The terms differ by decades near ±Δ; near e = 0 (where they are 0 and
-    # alike, ~ e²) the log scale cuts them off at |e| = Δ/10.
-    terms = [np.asarray(line.get_ydata()) for line in ax_U.get_lines()]
-    tenth = int(np.searchsorted(s, 0.1))
-    ax_U.set_yscale("log")
-    ax_U.set_ylim(
-        min(y[tenth] for y in terms), 1.5 * min(max(y.max() for y in terms), 1e3)
-    )
-    for ax in (ax_K, ax_U):
-        ax.set_xlabel(f"e_{joint + 1} / Δ_{joint + 1}")
-        ax.set_xlim(-1.0, 1.0)
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize="small", loc="upper center")
-    fig.suptitle(f"{title}: gain designs".lstrip(": "))
-    return fig
-
-
-def plot_certified_bounds(
-    results: Mapping[str, SimulationResult],
-    designs: Mapping[str, GainDesign],
-    title: str,
-) -> Figure:
-    """Simulated max |e_i| against the bound certified by V(0), both over Δ_i.
-
-    Grouped by design, one bar per joint: the filled bar is the simulation,
-    the hatched outline the certificate (none for ``const``).
-    """
-    names = [name for name in results if len(results[name].t)]
-    n = designs[names[0]].Delta.size if names else 0
-    width = 0.8 / max(n, 1)
-    fig = Figure(
-        figsize=(2.0 + 1.6 * len(names) * max(1, n / 2), 4.5), layout="constrained"
-    )
-    ax = fig.subplots()
-    for g, name in enumerate(names):
-        design, result = designs[name], results[name]
-        simulated = np.abs(_tracking_error(result)).max(axis=0) / design.Delta
-        bound = design.certified_bound(result.V_initial)
-        for i in range(n):
-            x = g + (i - (n - 1) / 2) * width
-            ax.bar(
-                x,
-                simulated[i],
-                0.8 * width,
-                color=f"C{i}",
-                label=f"simulated max |e_{i + 1}| / Δ_{i + 1}" if g == 0 else None,
-            )
-            if bound is None:
-                ax.text(
-                    x,
-                    simulated[i],
-                    "no\nbound",
-                    ha="center",
-                    va="bottom",
-                    fontsize="x-small",
-                )
-            else:
-                ax.bar(
-                    x,
-                    bound[i] / design.Delta[i],
-                    width,
-                    fill=False,
-                    hatch="//",
-                    edgecolor="0.3",
-                    label="certified bound from V(0)" if g == 0 and i == 0 else None,
-                )
-    ax.axhline(1.0, color="k", ls="--", lw=0.9, label="|e_i| = Δ_i")
-    ax.set_xticks(range(len(names)), names)
-    ax.set_ylabel("|e_i| / Δ_i")
-    ax.grid(alpha=0.3, axis="y")
-    heights = [bar.get_height() for bar in ax.patches]
-    ax.set_ylim(0.0, 1.15 * max([1.0, *heights]))
-    _figure_legend(fig, ax, ncols=2)
-    fig.suptitle(f"{title}: error bounds")
     return fig
 
 

@@ -25,9 +25,10 @@ from pydrake.systems.framework import Context
 from blf_drake.barriers import GainDesign
 from blf_drake.control_law import ControlGains
 from blf_drake.dynamics import inverse_dynamics
-from blf_drake.faults import Faults, segment_index
+from blf_drake.faults import Faults
 from blf_drake.simulation import SimulationResult
 from blf_drake.trajectories import DesiredTrajectory
+from blf_drake.true_arm import segment_index
 
 #: Largest ‖Y θ_true − ID‖ / max ‖ID‖ over the states checked for which the
 #: true arm counts as inside the regressor's model class (the exact

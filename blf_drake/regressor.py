@@ -147,7 +147,7 @@ class JointTorqueRegressor:
        the model gives one: Drake adds I_r vd_i to τ_i (to M's diagonal).
 
     The parts come in the order of ``true_theta_scale``
-    (:func:`blf_drake.faults.true_theta_parts`). Y = ∂τ/∂θ is exact at any
+    (:func:`blf_drake.true_arm.true_theta_parts`). Y = ∂τ/∂θ is exact at any
     θ. :meth:`calc` evaluates it by spatial Newton–Euler
     (:class:`blf_drake.newton_euler.NewtonEulerRegressor`, a few times one
     inverse dynamics); :meth:`calc_autodiff` is the reference it is tested

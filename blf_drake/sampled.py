@@ -6,15 +6,17 @@ its estimate is updated at the samples by forward Euler,
 
     θ̂[k+1] = θ̂[k] + T θ̂'(t_k),   e.g. θ̂[k+1] = θ̂[k] + T Γ Ydᵀ r_k,
 
-and τ_k uses θ̂[k]. Three systems here:
+and τ_k uses θ̂[k]. Two systems here, on the common
+:class:`SampledAdaptiveController`:
 
 - :class:`SampledConstrainedAdaptiveController`: the paper's law (from
   :mod:`blf_drake.control_law` and :mod:`blf_drake.barriers`), discrete
   state θ̂ and the held τ;
-- :class:`SampledSlotineLiController`: Slotine–Li the same way;
-- :class:`SampledTorqueController`: any controller without adaptation
-  (computed torque, the CBF filter) followed by a :class:`SampleAndHold`
-  on its ``generalized_force``.
+- :class:`SampledSlotineLiController`: Slotine–Li the same way.
+
+A controller without adaptation (computed torque, the CBF filter) is
+sampled by :class:`blf_drake.sample_hold.SampledTorqueController`, a
+:class:`~blf_drake.sample_hold.SampleAndHold` on its ``generalized_force``.
 
 The paper's theorem is for the continuous-time law: between samples τ is
 not the law's τ(x(t)), so V̇ ≤ −β‖x‖² no longer follows, and where |e| is
@@ -34,15 +36,7 @@ from collections.abc import Callable
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import (
-    BasicVector,
-    Context,
-    Diagram,
-    DiagramBuilder,
-    DiscreteValues,
-    LeafSystem,
-    System,
-)
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
 from blf_drake.barriers import GainDesign
 from blf_drake.control_law import (
@@ -55,81 +49,12 @@ from blf_drake.control_law import (
 )
 from blf_drake.controller import DeclareControllerInputPorts, TrueModel
 from blf_drake.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
+from blf_drake.sample_hold import check_period
 from blf_drake.slotine_li import (
     SlotineLiGains,
     SlotineLiLyapunov,
     slotine_li_signals,
 )
-
-
-def check_period(period: float) -> float:
-    """Returns ``period`` as a float, or raises ValueError unless it is > 0."""
-    period = float(period)
-    if not (np.isfinite(period) and period > 0.0):
-        raise ValueError(f"sample_period = {period}: must be > 0 (seconds)")
-    return period
-
-
-class SampleAndHold(LeafSystem):
-    """y(t) = u(t_k) for t_k ≤ t < t_k + T, t_k = k T (a zero-order hold).
-
-    .. pydrake_system::
-
-        name: SampleAndHold
-        input_ports:
-        - u
-        output_ports:
-        - y
-
-    Drake's ``ZeroOrderHold`` does the same from its first sample on, but
-    holds its initial state (zero) until then, and Drake's loggers publish
-    at t = 0 before that first sample is taken: the log would show τ(0) = 0
-    although τ(x(0)) is applied from t = 0. An initialization event here
-    samples u at t = 0 as well.
-    """
-
-    def __init__(self, size: int, period: float):
-        super().__init__()
-        period = check_period(period)
-        self._u = self.DeclareVectorInputPort("u", size)
-        self.DeclareDiscreteState(size)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._Sample)
-        self.DeclareInitializationDiscreteUpdateEvent(self._Sample)
-        self.DeclareVectorOutputPort(
-            "y",
-            BasicVector(size),
-            lambda c, out: out.SetFromVector(c.get_discrete_state(0).get_value()),
-            prerequisites_of_calc={self.xd_ticket()},
-        )
-
-    def _Sample(self, context: Context, discrete_state: DiscreteValues) -> None:
-        discrete_state.set_value(0, self._u.Eval(context))
-
-
-class SampledTorqueController(Diagram):
-    """A controller's ``generalized_force`` through a :class:`SampleAndHold`.
-
-    For controllers without adaptation (their τ is a function of the inputs):
-    computed torque and the CBF filter. The inputs and
-    ``estimated_parameters`` pass through; ``generalized_force`` is held.
-    Only the hold reads the controller's τ, so the controller is evaluated
-    once per sample (the QP of the CBF filter is solved once per sample).
-    """
-
-    def __init__(self, controller: System, period: float):
-        super().__init__()
-        builder = DiagramBuilder()
-        builder.AddNamedSystem("continuous_controller", controller)
-        torque = controller.GetOutputPort("generalized_force")
-        hold = builder.AddNamedSystem("hold", SampleAndHold(torque.size(), period))
-        builder.Connect(torque, hold.GetInputPort("u"))
-        for name in ("estimated_state", "desired_state", "desired_acceleration"):
-            builder.ExportInput(controller.GetInputPort(name), name)
-        builder.ExportOutput(hold.GetOutputPort("y"), "generalized_force")
-        builder.ExportOutput(
-            controller.GetOutputPort("estimated_parameters"), "estimated_parameters"
-        )
-        builder.BuildInto(self)
 
 
 class SampledAdaptiveController(LeafSystem):

@@ -11,9 +11,10 @@ monotone in T: the result is one bracket [holds at T_lo, fails at T_hi],
 found from below.
 
 :func:`run_sweep` runs a scenario many times with seeded perturbations
-(:mod:`blf_drake.faults`), here, on local processes or a Dask cluster
-(:mod:`blf_drake.sweep_cluster`, :mod:`blf_drake.sweep_tasks`), writing
-one JSON line per run as runs finish (:mod:`blf_drake.sweep_records`);
+(:mod:`blf_drake.faults`, :mod:`blf_drake.true_arm`), here, on local
+processes or a Dask cluster (:mod:`blf_drake.sweep_cluster`,
+:mod:`blf_drake.sweep_tasks`), writing one JSON line per run as runs finish
+(:mod:`blf_drake.sweep_records`);
 :mod:`blf_drake.sweep_summary` sums the records up and
 :mod:`blf_drake.sweep_plots` draws them.
 """
@@ -32,7 +33,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from blf_drake.faults import true_theta_parts
 from blf_drake.scenario import (
     PreparedScenario,
     Scenario,
@@ -48,6 +48,7 @@ from blf_drake.simulation import Simulate
 from blf_drake.sweep_cluster import RunPool, as_pool
 from blf_drake.sweep_records import SweepFile, SweepSettings, sweep_header
 from blf_drake.sweep_tasks import RunTimeout, deadline, run_tasks
+from blf_drake.true_arm import true_theta_parts
 
 #: Slack of "V̇ ≤ 0" on a run's max V̇ (V̇ is exact up to rounding).
 VDOT_SLACK = 1e-9

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from blf_drake.plots import DPI, _color
+from blf_drake.plot_layout import DPI, design_color
 from blf_drake.sweep_summary import mean_scale, worst_ratio
 
 RATIO_LABEL = "run's worst max |e_i|/Δ_i"
@@ -70,7 +70,7 @@ def plot_ecdf(records: Sequence[dict], designs: Sequence[str], title: str) -> Fi
         if ratios:
             ax.ecdf(
                 ratios,
-                color=_color(design, index),
+                color=design_color(design, index),
                 label=f"{design} ({_past_bound(ratios)})",
             )
     _mark_bound(ax)

@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from blf_drake import simulation
+from blf_drake import integrators, simulation
 from blf_drake.cli import main
 from blf_drake.config import DEFAULT_MAX_LOG_MEGABYTES, SimulatorSettingsConfig
 from blf_drake.desired_regressor import DesiredRegressorTable
@@ -45,7 +45,7 @@ def refused(text: str, match: str) -> None:
 
 def test_the_budgets_defaults_are_stated():
     settings = SimulatorSettingsConfig()
-    assert settings.max_steps == simulation.DEFAULT_MAX_STEPS == 500_000
+    assert settings.max_steps == integrators.DEFAULT_MAX_STEPS == 500_000
     assert settings.max_log_megabytes == DEFAULT_MAX_LOG_MEGABYTES == 2000.0
     prepared = prepare(parse_scenario(PAPER))
     assert prepared.integrator.max_steps == 500_000
@@ -326,4 +326,4 @@ def test_a_fixed_step_cut_by_noise_samples_says_why():
 def test_error_controlled_runs_log_every_millisecond():
     prepared = prepare(parse_scenario(scenario("simulator: {max_step_size: 0.01}\n")))
     assert not prepared.integrator.fixed_step
-    assert prepared.integrator.log_period == simulation.LOG_PERIOD == 1e-3
+    assert prepared.integrator.log_period == integrators.LOG_PERIOD == 1e-3

@@ -20,9 +20,9 @@ from blf_drake.desired_regressor import (
 )
 from blf_drake.diagram import MakeArmPlant, MakeRegressor
 from blf_drake.dynamics import inverse_dynamics
+from blf_drake.integrators import IntegratorSettings
 from blf_drake.regressor import JointTorqueRegressor
 from blf_drake.scenario import build_loop, load_scenario, prepare
-from blf_drake.simulation import IntegratorSettings
 from blf_drake.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
 
 # Measured at 500 random off-grid times over 10 s at a 1 ms grid (paper and

@@ -17,7 +17,6 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 from blf_drake.arms import moving_bodies, scale_parameters
 from blf_drake.diagram import MakeRegressor
-from blf_drake.faults import damped_joints, scale_true_parameters, true_theta_parts
 from blf_drake.regressor import JointTorqueRegressor
 from blf_drake.scenario import (
     ScenarioError,
@@ -28,6 +27,7 @@ from blf_drake.scenario import (
     simulate_design,
 )
 from blf_drake.sweep import draw_run, run_sweep
+from blf_drake.true_arm import damped_joints, scale_true_parameters, true_theta_parts
 
 PAPER = find_scenario("paper").read_text()
 

@@ -13,7 +13,7 @@ import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.image import imread
 
-from blf_drake import plots
+from blf_drake import gain_plots, plots
 from blf_drake.cli import format_table
 from blf_drake.scenario import (
     build_loop,
@@ -117,7 +117,7 @@ def test_a_run_that_stopped_early_without_analysis_is_plotted(paper, tmp_path):
 @pytest.mark.parametrize("joint", [0, 1])
 def test_gain_design_curves_are_the_designs_gains(paper, joint):
     prepared, _ = paper
-    fig = plots.plot_gain_designs(prepared.designs, joint=joint)
+    fig = gain_plots.plot_gain_designs(prepared.designs, joint=joint)
     ax_K, ax_U = fig.axes
     assert ax_K.get_yscale() == "log"
     lines = ax_K.get_lines()
@@ -191,7 +191,7 @@ def test_many_parameters_get_a_grid_of_small_axes(paper):
 
 def test_certified_bound_bars(paper):
     prepared, results = paper
-    fig = plots.plot_certified_bounds(results, prepared.designs, "paper")
+    fig = gain_plots.plot_certified_bounds(results, prepared.designs, "paper")
     (ax,) = fig.axes
     filled = [bar for bar in ax.patches if bar.get_fill()]
     hollow = [bar for bar in ax.patches if not bar.get_fill()]
@@ -404,7 +404,7 @@ def test_a_prismatic_joint_is_in_metres_and_newtons(three_link, tmp_path):
     ]
     torques = plots.plot_torques(results, "arm", units)
     assert [ax.get_ylabel() for ax in _visible_axes(torques)][2] == "τ_3 [N]"
-    gains = plots.plot_gain_designs(prepared.designs, joint=2, joint_units=units)
+    gains = gain_plots.plot_gain_designs(prepared.designs, joint=2, joint_units=units)
     assert gains.axes[0].get_ylabel() == "Ke_3(e) [N/m]"
     theta, names = plots.true_parameters(prepared)
     fig = plots.plot_parameter_estimates(

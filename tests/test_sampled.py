@@ -17,11 +17,8 @@ from pydrake.systems.primitives import Sine, VectorLogSink
 from blf_drake.cli import main
 from blf_drake.control_law import control_torque, filtered_error
 from blf_drake.diagram import MakeRegressor
-from blf_drake.sampled import (
-    SampleAndHold,
-    SampledConstrainedAdaptiveController,
-    check_period,
-)
+from blf_drake.sample_hold import SampleAndHold, check_period
+from blf_drake.sampled import SampledConstrainedAdaptiveController
 from blf_drake.scenario import (
     ScenarioError,
     find_scenario,

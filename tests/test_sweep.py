@@ -13,7 +13,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from blf_drake import sweep as sweep_module
 from blf_drake.cli import main
 from blf_drake.desired_regressor import DesiredRegressorTable
-from blf_drake.faults import Faults, MeasurementNoise, add_payload, noise_sample
+from blf_drake.faults import Faults, MeasurementNoise, noise_sample
 from blf_drake.scenario import (
     ScenarioError,
     check,
@@ -27,6 +27,7 @@ from blf_drake.scenario import (
 from blf_drake.sweep import draw_run, run_sweep
 from blf_drake.sweep_records import without_timing
 from blf_drake.sweep_summary import summarize
+from blf_drake.true_arm import add_payload
 
 DURATION = 0.3
 DESIGNS = ("tan", "idc_nominal")

@@ -11,7 +11,7 @@ from pydrake.multibody.parsing import ModelDirective, ModelDirectives
 
 from blf_drake.arms import ArmSource
 from blf_drake.barriers import GAIN_DESIGNS
-from blf_drake.simulation import DEFAULT_MAX_STEPS
+from blf_drake.integrators import DEFAULT_MAX_STEPS
 
 REGRESSORS = ("paper", "automatic", "automatic_base")
 
@@ -164,7 +164,8 @@ class PayloadConfig:
 
 @dataclasses.dataclass
 class FaultsConfig:
-    """Optional; the defaults are no fault. See :mod:`blf_drake.faults`.
+    """Optional; the defaults are no fault. See :mod:`blf_drake.faults` and
+    :mod:`blf_drake.true_arm`.
 
     ``torque_limit``: |τ_i| ≤ limit_i (one per joint; empty: none; the
     string ``model``: the model's effort limits).

@@ -24,8 +24,8 @@ from blf_drake.config import (
 from blf_drake.faults import (
     Faults,
 )
+from blf_drake.integrators import IntegratorSettings
 from blf_drake.scenario.prepared import PreparedScenario
-from blf_drake.simulation import IntegratorSettings
 
 #: With error control, simulator.accuracy must be at most this × min Δ_i.
 ACCURACY_PER_DELTA = 1e-3

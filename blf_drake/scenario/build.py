@@ -3,7 +3,7 @@ Diagram out (plant, trajectory source, controller, loggers, Meshcat)."""
 
 from pydrake.systems.framework import DiagramBuilder
 
-from blf_drake import baselines, sampled
+from blf_drake import baselines, sample_hold, sampled
 from blf_drake.controller import ConstrainedAdaptiveController
 from blf_drake.diagram import (
     ClosedLoop,
@@ -102,7 +102,7 @@ def _make_controller(
         design, plant, regressor, gains, Delta=prepared.Delta, theta_hat0=theta_hat0
     )
     return (
-        sampled.SampledTorqueController(controller, period)
+        sample_hold.SampledTorqueController(controller, period)
         if period > 0
         else controller
     )

@@ -33,6 +33,7 @@ from blf_drake.control_law import ControlGains, check_vector
 from blf_drake.diagram import (
     MakeRegressor,
 )
+from blf_drake.integrators import IntegratorSettings, integration_schemes
 from blf_drake.scenario.budgets import (
     check_accuracy,
     check_scenario_budgets,
@@ -46,7 +47,6 @@ from blf_drake.scenario.parts import (
 from blf_drake.scenario.physical import check_mass_matrix, make_plant
 from blf_drake.scenario.prepared import PreparedScenario
 from blf_drake.scenario.values import checked, finite_number
-from blf_drake.simulation import IntegratorSettings, integration_schemes
 
 
 def prepare(

@@ -23,12 +23,11 @@ from blf_drake.config import (
 from blf_drake.control_law import ControlGains
 from blf_drake.faults import (
     Faults,
-    TrueArm,
-    true_theta_parts,
 )
 from blf_drake.scenario.values import finite_number
 from blf_drake.slotine_li import SlotineLiGains
 from blf_drake.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
+from blf_drake.true_arm import TrueArm, true_theta_parts
 
 
 def prepare_faults(f: FaultsConfig, plant: MultibodyPlant, vector) -> Faults:

@@ -22,10 +22,10 @@ from blf_drake.diagram import (
 )
 from blf_drake.faults import (
     Faults,
-    TrueArm,
 )
-from blf_drake.simulation import IntegratorSettings
+from blf_drake.integrators import IntegratorSettings
 from blf_drake.trajectories import DrakeTrajectory, SineRamp
+from blf_drake.true_arm import TrueArm
 
 
 @dataclasses.dataclass
@@ -62,7 +62,7 @@ class PreparedScenario:
 
     def true_segments(self, duration: float = math.inf) -> list:
         """[(t_k, context of ``plant``)]: the true parameters from each t_k on
-        (:meth:`blf_drake.faults.TrueArm.segments`). Every change by default:
+        (:meth:`blf_drake.true_arm.TrueArm.segments`). Every change by default:
         one at or after a run's end has no sample after it (the sample at
         t_k is the one before the change), so it changes no analysis."""
         return self.true_arm.segments(self.plant, duration)

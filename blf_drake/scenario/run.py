@@ -14,13 +14,13 @@ from blf_drake.diagram import (
 )
 from blf_drake.faults import (
     replay_lyapunov,
-    segment_index,
 )
 from blf_drake.scenario.budgets import check_budgets
 from blf_drake.scenario.build import build_loop
 from blf_drake.scenario.prepared import PreparedScenario
 from blf_drake.simulation import Simulate, SimulationResult
 from blf_drake.slotine_li import fill_slotine_li_analysis
+from blf_drake.true_arm import segment_index
 
 
 def run_design(
