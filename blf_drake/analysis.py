@@ -35,6 +35,8 @@ __all__ = ["PREMISES", "RunConditions"]
 
 #: Relative slack of the V̇ ≤ −β‖x‖² check (V̇ is exact up to rounding).
 VDOT_TOLERANCE = 1e-9
+#: Slack of "V̇ ≤ 0" on a run's max V̇ (sweeps, the sample-period search).
+VDOT_SLACK = 1e-9
 
 
 #: The keys of a design's entry in the JSON report (a contract).

@@ -6,7 +6,7 @@ figures.
 
 ``python -m blf_drake max-period SCENARIO [--designs ...] [--json OUT]``
 finds, per design, the largest controller sample period at which the error
-bound still holds (:func:`blf_drake.sweep.largest_sample_period`).
+bound still holds (:func:`blf_drake.period_search.largest_sample_period`).
 
 ``python -m blf_drake sweep SCENARIO --runs N [--workers W] [--json OUT]``
 runs a seeded Monte Carlo sweep (:func:`blf_drake.sweep.run_sweep`): one JSON
@@ -157,7 +157,7 @@ def _period_label(period: float) -> str:
 
 def _search_period(scenario, design: str, args: argparse.Namespace):
     """One design's search; takes the Scenario (picklable, unlike a plant)."""
-    from blf_drake.sweep import largest_sample_period
+    from blf_drake.period_search import largest_sample_period
 
     prepared = prepare(scenario)
 

@@ -15,7 +15,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from blf_drake.sweep import VDOT_SLACK
+from blf_drake.analysis import VDOT_SLACK
 from blf_drake.tables import PREMISE_WORDS
 
 

@@ -17,6 +17,7 @@ from pydrake.systems.primitives import Sine, VectorLogSink
 from blf_drake.cli import main
 from blf_drake.control_law import control_torque, filtered_error
 from blf_drake.diagram import MakeRegressor
+from blf_drake.period_search import bracket_threshold, largest_sample_period
 from blf_drake.sample_hold import SampleAndHold, check_period
 from blf_drake.sampled import SampledConstrainedAdaptiveController
 from blf_drake.scenario import (
@@ -28,7 +29,6 @@ from blf_drake.scenario import (
     report_design,
     run_design,
 )
-from blf_drake.sweep import bracket_threshold, largest_sample_period
 
 #: Over 2 s of the paper scenario at T = 1 ms: |e_sampled − e_continuous|
 #: (Δ = 0.1 rad; measured 1.3e-4 for log/tan, 2.1e-4 for idc_exact),
