@@ -12,7 +12,6 @@ processes or a Dask cluster (:mod:`blf_drake.sweep_cluster`,
 from __future__ import annotations
 
 import copy
-import pickle
 import threading
 import traceback
 from collections.abc import Callable, Iterable
@@ -32,7 +31,12 @@ from blf_drake.scenario import (
 )
 from blf_drake.scenario.check import check_sweep
 from blf_drake.sweep_cluster import RunPool, as_pool
-from blf_drake.sweep_records import SweepFile, SweepSettings, sweep_header
+from blf_drake.sweep_records import (
+    SweepFile,
+    SweepSettings,
+    scenario_identity,
+    sweep_header,
+)
 from blf_drake.sweep_tasks import RunTimeout, deadline, run_tasks
 from blf_drake.true_arm import true_theta_parts
 
@@ -103,12 +107,12 @@ def prepared_once(scenario: Scenario) -> PreparedScenario:
     """``prepare(scenario)``, made once per process for a sweep's scenario.
 
     A worker runs many tasks of one sweep, each sent the scenario anew (a
-    copy): it is known by its pickled bytes. Its draws are prepared
+    copy): it is known by its values (:func:`scenario_identity`). Its draws are prepared
     ``like`` it (:func:`blf_drake.scenario.prepare`), so the arm is parsed,
     ρ estimated and the Yd table built once per worker (per thread), not
     once per task.
     """
-    key = pickle.dumps(scenario)
+    key = scenario_identity(scenario)
     if getattr(_PREPARED, "key", None) != key:
         _PREPARED.key, _PREPARED.prepared = None, None  # released first
         _PREPARED.prepared = prepare(scenario)

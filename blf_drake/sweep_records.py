@@ -48,19 +48,25 @@ def without_timing(records: list[dict]) -> list[dict]:
     return out
 
 
-def scenario_content(scenario: Scenario) -> dict:
-    """The scenario's values as JSON data, without those of :data:`_NOT_CONTENT`
-    (Drake's model directives as their YAML)."""
+def scenario_content(scenario: Scenario, *, every_field: bool = False) -> dict:
+    """The scenario's values as JSON data (Drake's model directives as their
+    YAML), without those of :data:`_NOT_CONTENT` unless ``every_field``."""
     state = scenario.__getstate__()
     content = {}
     for field in dataclasses.fields(scenario):
-        if field.name in _NOT_CONTENT:
+        if field.name in _NOT_CONTENT and not every_field:
             continue
         value = state[field.name]
         content[field.name] = (
             dataclasses.asdict(value) if dataclasses.is_dataclass(value) else value
         )
     return json.loads(json.dumps(content))
+
+
+def scenario_identity(scenario: Scenario) -> str:
+    """Every value of the scenario as one string: equal for equal scenarios,
+    copies sent to another process included (their pickles may differ)."""
+    return json.dumps(scenario_content(scenario, every_field=True), sort_keys=True)
 
 
 def sweep_header(scenario: Scenario, settings: SweepSettings) -> dict:

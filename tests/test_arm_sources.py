@@ -22,6 +22,7 @@ from blf_drake.arms import ArmSource
 from blf_drake.cli import main
 from blf_drake.diagram import MakeArmPlant
 from blf_drake.scenario import ScenarioError, find_scenario, parse_scenario, prepare
+from blf_drake.sweep_records import scenario_identity
 
 MODELS = Path(__file__).parent / "models"
 IIWA_SDF = "package://drake_models/iiwa_description/sdf/iiwa14_no_collision.sdf"
@@ -204,6 +205,12 @@ def test_a_scenario_with_directives_survives_pickling(tmp_path):
     assert copy.directives[0].add_model.file == IIWA_SDF
     assert copy.directives[1].add_weld.child == "iiwa::iiwa_link_0"
     assert copy.package_map == scenario.package_map
+    # A sweep's worker knows its scenario by its values, and prepares the
+    # copies it is sent like the one it prepared first: the same model.
+    assert scenario_identity(copy) == scenario_identity(scenario)
+    prepared = prepare(scenario)
+    assert prepared.same_model(copy)
+    assert prepare(copy, like=prepared).plant is prepared.plant
 
 
 def test_arm_path_starts_at_the_scenario_file(tmp_path):

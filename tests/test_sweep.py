@@ -3,7 +3,9 @@
 Short horizons (0.3 s) and two designs keep every sweep here to seconds.
 """
 
+import copy
 import json
+import pickle
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
@@ -278,3 +280,18 @@ def test_a_sweep_prepares_its_arm_once_and_its_runs_as_if_fresh(monkeypatch):
             without_timing([record])[0]["report"]
         )
     assert len(parsed) == 4  # each fresh run: its own arm, twice
+
+
+def test_prepared_once_knows_a_scenario_by_its_values():
+    """A copy (as a worker is sent) is the same scenario; another value is
+    another scenario; nothing is kept after forget_prepared."""
+    paper = load_scenario("paper")
+    first = sweep_module.prepared_once(paper)
+    assert sweep_module.prepared_once(pickle.loads(pickle.dumps(paper))) is first
+    other = copy.deepcopy(paper)
+    other.controller.Kr = [2.0, 2.0]
+    second = sweep_module.prepared_once(other)
+    assert second is not first and second.gains.Kr.tolist() == [2.0, 2.0]
+    sweep_module.forget_prepared()
+    assert sweep_module.prepared_once(other) is not second
+    sweep_module.forget_prepared()
