@@ -35,8 +35,9 @@ loops the scenarios run.
 - ``sweep_scaling`` (``--scaling``, :mod:`blf_drake.bench_sweep`): Monte
   Carlo runs per second of ``sweep paper`` (tan, :data:`SWEEP_RUNS` runs of
   :data:`SWEEP_SECONDS` s) with 1 and 2 worker processes, start-up
-  included; the target: 2 workers ≥ :data:`SWEEP_SPEEDUP_TARGET` x the runs
-  per second of 1 (empty without ``--scaling``).
+  included, the faster of two rounds each; the target: 2 workers ≥
+  :data:`SWEEP_SPEEDUP_TARGET` x the runs per second of 1 (empty without
+  ``--scaling``).
 
 The JSON keys listed in :data:`CONTRACT` are a contract; extra keys may be
 added.
@@ -250,7 +251,9 @@ def run(quick: bool = False, scaling: bool = False) -> dict:
     sweep_rows = []
     if scaling:
         sweep_rows = bench_sweep_scaling(
-            4 if quick else SWEEP_RUNS, 0.2 if quick else SWEEP_SECONDS
+            4 if quick else SWEEP_RUNS,
+            0.2 if quick else SWEEP_SECONDS,
+            rounds=1 if quick else 2,
         )
     report = {
         "quick": quick,
