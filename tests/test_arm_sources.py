@@ -21,7 +21,13 @@ from pydrake.systems.framework import DiagramBuilder
 from blf_drake.arms import ArmSource
 from blf_drake.cli import main
 from blf_drake.diagram import MakeArmPlant
-from blf_drake.scenario import ScenarioError, find_scenario, parse_scenario, prepare
+from blf_drake.scenario import (
+    ScenarioError,
+    find_scenario,
+    load_scenario,
+    parse_scenario,
+    prepare,
+)
 from blf_drake.sweep_records import scenario_identity
 
 MODELS = Path(__file__).parent / "models"
@@ -136,8 +142,6 @@ def test_drives_of_drake_sdf_reach_the_mass_matrix(tmp_path):
         tmp_path,
         arm_scenario(drake_models_lines(MODELS / "fake_drake_models", tmp_path)),
     )
-    from blf_drake.scenario import load_scenario
-
     prepared = prepare(load_scenario(str(path)))
     plant = prepared.plant
     assert plant.num_velocities() == 7
@@ -198,8 +202,12 @@ def _com_jacobian(plant, context, body) -> np.ndarray:
 
 
 def test_a_scenario_with_directives_survives_pickling(tmp_path):
-    scenario = parse_scenario(
-        arm_scenario(drake_models_lines(MODELS / "fake_drake_models", tmp_path))
+    # The package map is relative to the scenario's file, in tmp_path.
+    scenario = load_scenario(
+        write(
+            tmp_path,
+            arm_scenario(drake_models_lines(MODELS / "fake_drake_models", tmp_path)),
+        )
     )
     copy = pickle.loads(pickle.dumps(scenario))
     assert copy.directives[0].add_model.file == IIWA_SDF
@@ -219,8 +227,6 @@ def test_arm_path_starts_at_the_scenario_file(tmp_path):
     model = (MODELS.parent.parent / "models" / "iiwa14.urdf").read_text()
     (tmp_path / "my_iiwa.urdf").write_text(model)
     path = write(folder, arm_scenario("arm: ../my_iiwa.urdf"))
-    from blf_drake.scenario import load_scenario
-
     assert prepare(load_scenario(str(path))).plant.num_velocities() == 7
 
 
