@@ -22,9 +22,15 @@ from pydrake.multibody.tree import (
 )
 
 from blf_drake.arms import add_arm
+from blf_drake.batched_analysis import uncertain_dynamics as uncertain_dynamics_batch
 from blf_drake.batched_dynamics import BatchedInverseDynamics
 from blf_drake.bench import random_revolute_arm
-from blf_drake.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
+from blf_drake.dynamics import (
+    coriolis_bilinear,
+    inverse_dynamics,
+    mass_matrix,
+    uncertain_dynamics,
+)
 from blf_drake.regressor import JointTorqueRegressor
 
 #: Measured: at most 2e-15 (relative to max |Y|, or to ‖τ‖) on these arms.
@@ -221,3 +227,27 @@ def test_quadratic_forms_are_drakes(arm):
         np.testing.assert_allclose(
             r_C_r[k], r[k] @ Cr, rtol=0, atol=RTOL * scale * np.linalg.norm(v[k])
         )
+
+
+@pytest.mark.parametrize(
+    "arm",
+    ["two_link", "random_PRRP", "driven_arm", "random_RPRP_drives", "reversed_joints"],
+)
+def test_batched_chi_is_drakes(arm):
+    """χ of eq. (16) for many states at once (what ρ auto and the theorem
+    check use; C(q, v) r folded into the inverse dynamics at v + r/2)
+    against Drake's inverse dynamics and bias term per sample."""
+    plant = ARMS[arm]()
+    context = context_with_other_drives(plant)
+    dynamics = BatchedInverseDynamics(plant)
+    dynamics.SetParameters(context)
+    q, v, _ = random_states(plant, 12, seed=16)
+    qd, qd_dot, qd_ddot = random_states(plant, 12, seed=17)
+    alpha = np.linspace(1.0, 3.0, plant.num_velocities())
+    chi = uncertain_dynamics_batch(dynamics, alpha, q, v, qd, qd_dot, qd_ddot)
+    for k in range(len(q)):
+        expected = uncertain_dynamics(
+            plant, context, q[k], v[k], qd[k], qd_dot[k], qd_ddot[k], alpha
+        )
+        scale = max(1.0, float(np.linalg.norm(expected)))
+        np.testing.assert_allclose(chi[k], expected, rtol=0, atol=RTOL * scale)
