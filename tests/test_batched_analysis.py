@@ -2,7 +2,7 @@
 
 A run through ``simulate_design`` logs no analysis port and computes e, r,
 Ke, V and V̇ afterwards, batched (:mod:`blf_drake.batched_analysis`); the same
-loop built with its ports logged, simulated and completed as before, gives
+loop built with its ports logged (``simulate_design(log_ports=True)``) gives
 the ports' values. Both are compared sample by sample.
 """
 
@@ -21,12 +21,9 @@ from blf_drake.config import parse_scenario
 from blf_drake.control_law import beta
 from blf_drake.desired_regressor import sample_trajectory
 from blf_drake.scenario import (
-    build_loop,
-    complete_analysis,
     prepare,
     simulate_design,
 )
-from blf_drake.simulation import Simulate
 
 ANALYSIS = ("e", "r", "Ke", "V", "Vdot")
 #: Measured: at most 1e-15 relative to max(1, max |x|).
@@ -41,23 +38,8 @@ def scenario(name: str, extra: str = "", duration: float = 1.0):
 
 def with_ports(prepared, design, duration):
     """The run with the analysis ports logged at every sample."""
-    loop = build_loop(
-        prepared,
-        design,
-        desired_regressor=prepared.desired_regressor(duration),
-        log_period=prepared.integrator.log_period,
-    )
+    loop, result = simulate_design(prepared, design, duration, log_ports=True)
     assert {"lyapunov_value", "lyapunov_rate"} <= set(loop.loggers)
-    result = Simulate(
-        loop,
-        duration,
-        prepared.q0,
-        prepared.v0,
-        prepared.integrator,
-        plant_changes=prepared.true_arm.changes(),
-        progress=False,
-    )
-    complete_analysis(prepared, loop, result)
     return result
 
 
