@@ -376,3 +376,5 @@ def test_prepare_like_reuses_what_follows_from_the_model_only():
     assert apart.desired_regressor(0.5) is not base.desired_regressor(0.5)
     with pytest.raises(ValueError, match="another model"):
         apart.share_tables(base)
+    with pytest.raises(ScenarioError, match="like = 'paper': must be a scenario"):
+        prepare(drawn, like="paper")

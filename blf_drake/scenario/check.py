@@ -78,6 +78,10 @@ def prepare(
     sample_period = _sample_period(c)
     check_sweep(s.sweep)
 
+    if like is not None and not isinstance(like, PreparedScenario):
+        raise ScenarioError(
+            f"like = {like!r}: must be a scenario prepare() returned, or None"
+        )
     reused = like if like is not None and like.same_model(s) else None
     plant = make_plant(s.arm_source()) if reused is None else reused.plant
     n = plant.num_velocities()
