@@ -290,7 +290,7 @@ def sweep(args: argparse.Namespace) -> int:
         f"scenario {scenario.name}: {args.runs} runs of {scenario.duration:g} s, "
         f"seed {args.seed}, {where}"
     )
-    summaries = summarize(records, designs)
+    summaries = summarize(records, designs, prepared.Delta)
     print(format_sweep_table(summaries))
     for line in claim_lines(summaries, barrier_designs(prepared)):
         print(line)

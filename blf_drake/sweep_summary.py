@@ -4,7 +4,10 @@ conditions held on the run (the report's ``theorem_conditions_hold``).
 The paper's claim is that a barrier design (log, tan) never leaves
 |e_i| < Δ_i in a run whose conditions hold; :func:`claim_lines` says, with
 counts, whether the sweep kept it, and which premises failed in the other
-runs (the report's ``premises``).
+runs (the report's ``premises``). Given Δ, it also counts the runs whose
+bound certified by V(0) reached the barrier gain's cap: there the
+certificate keeps no |e_i| from Δ_i in double precision (the paper
+scenario's log, k = 0.01, in every run).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from collections.abc import Iterable
 import numpy as np
 
 from blf_drake.analysis import VDOT_SLACK
+from blf_drake.barriers import BARRIER_CAP_MARGIN
 from blf_drake.tables import PREMISE_WORDS
 
 
@@ -76,10 +80,26 @@ class DesignSummary:
     held: RunGroup | None
     not_held: RunGroup | None
     failed_premises: dict[str, int]
+    #: Reported runs whose certified bound reached the gain's cap,
+    #: (1 − 1e-6) Δ_i, for some joint (None: Δ not given, or no bound).
+    certified_at_cap: int | None = None
 
 
-def summarize(records: list[dict], designs: Iterable[str]) -> list[DesignSummary]:
-    """One :class:`DesignSummary` per design, in the order of ``designs``."""
+def certified_at_cap(report: dict, Delta) -> bool | None:
+    """Whether the run's ``certified_e_bound`` reaches (1 − 1e-6) Δ_i, the
+    barrier gain's cap, for some joint (None: no certified bound)."""
+    bound = report.get("certified_e_bound")
+    if bound is None:
+        return None
+    cap = (1.0 - BARRIER_CAP_MARGIN) * np.asarray(Delta, dtype=float)
+    return bool(np.any(np.asarray(bound, dtype=float) >= cap))
+
+
+def summarize(
+    records: list[dict], designs: Iterable[str], Delta=None
+) -> list[DesignSummary]:
+    """One :class:`DesignSummary` per design, in the order of ``designs``;
+    with the bound ``Delta`` (Δ_i), also ``certified_at_cap``."""
     summaries = []
     for name in designs:
         mine = [r for r in records if r["design"] == name]
@@ -101,6 +121,9 @@ def summarize(records: list[dict], designs: Iterable[str]) -> list[DesignSummary
                     premises[premise] += p.get("holds") is False
         vdots = [r["max_Vdot"] for r in reports if r["max_Vdot"] is not None]
         nonpositive = sum(v <= VDOT_SLACK for v in vdots)
+        at_cap = (
+            None if Delta is None else [certified_at_cap(r, Delta) for r in reports]
+        )
         summaries.append(
             DesignSummary(
                 design=name,
@@ -120,6 +143,9 @@ def summarize(records: list[dict], designs: Iterable[str]) -> list[DesignSummary
                 held=held if checked else None,
                 not_held=not_held if checked else None,
                 failed_premises={k: v for k, v in premises.items() if v},
+                certified_at_cap=None
+                if at_cap is None or all(x is None for x in at_cap)
+                else sum(x is True for x in at_cap),
             )
         )
     return summaries
@@ -155,6 +181,14 @@ def claim_lines(summaries: list[DesignSummary], barriers: Iterable[str]) -> list
             lines.append(
                 f"  {s.design} left it with its conditions holding: runs {runs}{more}"
             )
+        for s in mine:
+            if s.certified_at_cap:
+                lines += [
+                    f"  {s.design}: in {s.certified_at_cap} of {s.reported} runs "
+                    "V(0) certified no bound short of the gain's cap, (1 − 1e-6) Δ_i:",
+                    "    there the barrier keeps no margin from Δ_i in double "
+                    "precision (a larger k leaves one)",
+                ]
     for s in summaries:
         if s.not_held is None or not s.not_held.runs:
             continue

@@ -168,3 +168,38 @@ def test_the_figures_are_written(tmp_path, records):
         "sweep_ratio_scale.png",
     ]
     assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_runs_whose_certified_bound_reaches_the_cap_are_counted(records):
+    """Given Δ, the runs whose bound certified by V(0) is at the gain's cap
+    (1 − 1e-6) Δ_i for some joint, counted by hand here: log's runs 0 and 2
+    (one joint each, one exactly at Δ, one between the cap and Δ), none of
+    tan's; none without Δ."""
+    Delta = [0.1, 0.2]
+    bounds = {
+        ("log", 0): [0.05, 0.2],  # joint 2 at Δ
+        ("log", 1): [0.0999998, 0.1],  # 1 − 2e-6 of Δ_1: short of the cap
+        ("log", 2): [0.09999995, 0.1],  # 1 − 5e-7 of Δ_1: past the cap
+        ("tan", 0): [0.09, 0.19],
+        ("tan", 1): [0.09, 0.19],
+        ("tan", 2): [0.09, 0.19],
+    }
+    for record in records:
+        key = (record["design"], record["run"])
+        if key in bounds:
+            record["report"]["certified_e_bound"] = bounds[key]
+        elif "report" in record:
+            record["report"]["certified_e_bound"] = None
+    log, tan, baseline = summarize(records, DESIGNS, Delta)
+    assert (log.certified_at_cap, tan.certified_at_cap) == (2, 0)
+    assert baseline.certified_at_cap is None
+    lines = claim_lines([log, tan, baseline], ["log", "tan"])
+    (line,) = [x for x in lines if "certified no bound" in x]
+    assert line == (
+        "  log: in 2 of 3 runs V(0) certified no bound short of the gain's cap, "
+        "(1 − 1e-6) Δ_i:"
+    )
+    assert lines[lines.index(line) + 1].startswith("    there the barrier keeps no")
+    assert all(
+        s.certified_at_cap is None for s in summarize(records, DESIGNS)
+    )
