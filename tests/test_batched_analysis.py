@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from blf_drake.analysis import lyapunov_rate_bound, true_chi_ratio
+from blf_drake.barriers import TanBarrier
 from blf_drake.batched_analysis import betas, chi_ratios
 from blf_drake.batched_dynamics import BatchedInverseDynamics
 from blf_drake.bounds import chi_ratio
@@ -153,3 +154,21 @@ def test_the_theorem_checks_chi_uses_the_true_arm_in_force_at_each_sample():
     after = result.t > 0.5
     np.testing.assert_allclose(unchanged[~after], per_sample[~after], rtol=RTOL)
     assert np.max(np.abs(unchanged[after] - per_sample[after])) > 1e-3
+
+
+def test_a_design_whose_potential_sums_every_axis_gets_one_term_per_sample():
+    """A gain design of the user's whose barrier term is one float for any
+    input (summed over every axis, as designs were written before rows were
+    taken): the analysis then evaluates it sample by sample, and V is the
+    shipped design's."""
+
+    class SummingTan(TanBarrier):
+        def potential(self, e):
+            return float(np.sum(TanBarrier.potential(self, np.atleast_2d(e))))
+
+    prepared, duration = scenario("paper", "", 0.3)
+    _, shipped = simulate_design(prepared, "tan", duration)
+    tan = prepared.designs["tan"]
+    prepared.designs["tan"] = SummingTan(tan.k, tan.Delta)
+    _, summing = simulate_design(prepared, "tan", duration)
+    np.testing.assert_allclose(summing.V, shipped.V, rtol=1e-13)
