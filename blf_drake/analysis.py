@@ -16,7 +16,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context
 
 from blf_drake import batched_analysis
-from blf_drake.barriers import GainDesign
+from blf_drake.barriers import BARRIER_CAP_MARGIN, GainDesign
 from blf_drake.batched_dynamics import BatchedInverseDynamics
 from blf_drake.control_law import ControlGains, gain_condition_margin
 from blf_drake.desired_regressor import sample_trajectory
@@ -73,6 +73,26 @@ THEOREM_KEYS = (
     "barrier_domain_samples",
     "barrier_domain_first_time",
 )
+
+
+#: What a certified bound at the gain's cap means (the run's and the sweep's
+#: summaries say it).
+CAP_NOTE = (
+    "the barrier keeps no margin from Δ_i in double precision (a larger k "
+    "leaves one)"
+)
+
+
+def joints_at_cap(report: dict, Delta) -> list[int] | None:
+    """The joints i (from 0) whose ``certified_e_bound`` reaches the barrier
+    gain's cap, (1 − 1e-6) Δ_i: there V(0) certifies nothing the barrier can
+    hold short of Δ_i in floating point. None: the report has no certified
+    bound (const, the baselines)."""
+    bound = report.get("certified_e_bound")
+    if bound is None:
+        return None
+    cap = (1.0 - BARRIER_CAP_MARGIN) * np.asarray(Delta, dtype=float)
+    return [int(i) for i in np.flatnonzero(np.asarray(bound, dtype=float) >= cap)]
 
 
 def gain_condition_holds(design: GainDesign, gains: ControlGains) -> bool:

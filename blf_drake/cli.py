@@ -48,6 +48,7 @@ from blf_drake.scenario import (
     run_design,
 )
 from blf_drake.tables import (
+    certificate_notes,
     format_period_table,
     format_sweep_table,
     format_table,
@@ -117,6 +118,8 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     print(format_table(reports, prepared))
+    for line in certificate_notes(reports, prepared):
+        print(line)
     for name, rep in reports.items():
         if rep["message"]:
             print(f"{name}: {rep['message']}")

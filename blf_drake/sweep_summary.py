@@ -18,8 +18,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from blf_drake.analysis import VDOT_SLACK
-from blf_drake.barriers import BARRIER_CAP_MARGIN
+from blf_drake.analysis import CAP_NOTE, VDOT_SLACK, joints_at_cap
 from blf_drake.tables import PREMISE_WORDS
 
 
@@ -85,16 +84,6 @@ class DesignSummary:
     certified_at_cap: int | None = None
 
 
-def certified_at_cap(report: dict, Delta) -> bool | None:
-    """Whether the run's ``certified_e_bound`` reaches (1 − 1e-6) Δ_i, the
-    barrier gain's cap, for some joint (None: no certified bound)."""
-    bound = report.get("certified_e_bound")
-    if bound is None:
-        return None
-    cap = (1.0 - BARRIER_CAP_MARGIN) * np.asarray(Delta, dtype=float)
-    return bool(np.any(np.asarray(bound, dtype=float) >= cap))
-
-
 def summarize(
     records: list[dict], designs: Iterable[str], Delta=None
 ) -> list[DesignSummary]:
@@ -121,9 +110,7 @@ def summarize(
                     premises[premise] += p.get("holds") is False
         vdots = [r["max_Vdot"] for r in reports if r["max_Vdot"] is not None]
         nonpositive = sum(v <= VDOT_SLACK for v in vdots)
-        at_cap = (
-            None if Delta is None else [certified_at_cap(r, Delta) for r in reports]
-        )
+        at_cap = None if Delta is None else [joints_at_cap(r, Delta) for r in reports]
         summaries.append(
             DesignSummary(
                 design=name,
@@ -145,7 +132,7 @@ def summarize(
                 failed_premises={k: v for k, v in premises.items() if v},
                 certified_at_cap=None
                 if at_cap is None or all(x is None for x in at_cap)
-                else sum(x is True for x in at_cap),
+                else sum(bool(x) for x in at_cap),
             )
         )
     return summaries
@@ -186,8 +173,7 @@ def claim_lines(summaries: list[DesignSummary], barriers: Iterable[str]) -> list
                 lines += [
                     f"  {s.design}: in {s.certified_at_cap} of {s.reported} runs "
                     "V(0) certified no bound short of the gain's cap, (1 − 1e-6) Δ_i:",
-                    "    there the barrier keeps no margin from Δ_i in double "
-                    "precision (a larger k leaves one)",
+                    f"    there {CAP_NOTE}",
                 ]
     for s in summaries:
         if s.not_held is None or not s.not_held.runs:

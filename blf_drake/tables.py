@@ -9,6 +9,7 @@ from __future__ import annotations
 import unicodedata
 from collections.abc import Sequence
 
+from blf_drake.analysis import CAP_NOTE, joints_at_cap
 from blf_drake.limits import joint_units
 from blf_drake.scenario import (
     PreparedScenario,
@@ -147,6 +148,25 @@ def format_table(
     header = [[title[k] for title, _ in columns] for k in (0, 1)]
     rows = [[cell(name, r) for _, cell in columns] for name, r in reports.items()]
     return _format_rows(header, rows)
+
+
+def certificate_notes(
+    reports: dict[str, dict], prepared: PreparedScenario
+) -> list[str]:
+    """Two lines per design whose certified bound reached the barrier gain's
+    cap on some joint (:func:`blf_drake.analysis.joints_at_cap`): the
+    table's "1.0000" there is no margin, not a rounding."""
+    lines = []
+    for name, report in reports.items():
+        joints = joints_at_cap(report, prepared.Delta)
+        if joints:
+            which = ", ".join(str(i + 1) for i in joints)
+            lines += [
+                f"{name}: V(0) certified no bound short of the gain's cap, "
+                f"(1 − 1e-6) Δ_i (joint{'s' if len(joints) > 1 else ''} {which}):",
+                f"  {CAP_NOTE}",
+            ]
+    return lines
 
 
 def display_width(text: str) -> int:

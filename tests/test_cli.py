@@ -5,9 +5,11 @@ import json
 import os
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import pytest
 
+from blf_drake.analysis import joints_at_cap
 from blf_drake.cli import exit_status, main, record_status
 from blf_drake.scenario import (
     find_scenario,
@@ -17,7 +19,12 @@ from blf_drake.scenario import (
     run_design,
     shipped_scenarios,
 )
-from blf_drake.tables import display_width, format_table, theorem_cell
+from blf_drake.tables import (
+    certificate_notes,
+    display_width,
+    format_table,
+    theorem_cell,
+)
 
 # The keys of each design's entry, as the CLI contract lists them.
 CONTRACT_KEYS = {
@@ -95,6 +102,31 @@ def test_table_has_a_row_per_design(capsys):
     rows = [line.split()[0] for line in out if line.split()]
     for name in ("log", "tan", "const"):
         assert name in rows
+
+
+def test_a_certified_bound_at_the_gains_cap_is_said_under_the_table(capsys):
+    """The paper scenario's log (k = 0.01): V(0) ≈ 6 makes its certified
+    bound Δ_i √(1 − e^(−2 V(0)/k)), Δ_i to double precision on both joints;
+    tan's (k = 1) is short of the cap."""
+    assert main(["run", "paper", "--duration", "0.2"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    (line,) = [x for x in out if "certified no bound" in x]
+    assert line == (
+        "log: V(0) certified no bound short of the gain's cap, (1 − 1e-6) Δ_i "
+        "(joints 1, 2):"
+    )
+    assert out[out.index(line) + 1].startswith("  the barrier keeps no margin")
+
+
+def test_joints_at_cap_against_hand_set_bounds():
+    Delta = [0.1, 0.2, 0.4]
+    cap = [(1 - 1e-6) * d for d in Delta]
+    report = {"certified_e_bound": [0.1, 0.999 * 0.2, cap[2]]}
+    assert joints_at_cap(report, Delta) == [0, 2]
+    assert joints_at_cap({"certified_e_bound": [0.05, 0.1, 0.2]}, Delta) == []
+    assert joints_at_cap({"certified_e_bound": None}, Delta) is None
+    notes = certificate_notes({"tan": report}, SimpleNamespace(Delta=Delta))
+    assert notes[0].endswith("(joints 1, 3):")
 
 
 def bad_scenario(tmp_path, old, new):
