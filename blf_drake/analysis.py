@@ -78,7 +78,7 @@ THEOREM_KEYS = (
 #: What a certified bound at the gain's cap means (the run's and the sweep's
 #: summaries say it).
 CAP_NOTE = (
-    "the barrier keeps no margin from Δ_i in double precision (a larger k "
+    "the certificate leaves no margin from Δ_i in double precision (a larger k "
     "leaves one)"
 )
 

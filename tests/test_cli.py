@@ -115,7 +115,7 @@ def test_a_certified_bound_at_the_gains_cap_is_said_under_the_table(capsys):
         "log: V(0) certified no bound short of the gain's cap, (1 − 1e-6) Δ_i "
         "(joints 1, 2):"
     )
-    assert out[out.index(line) + 1].startswith("  the barrier keeps no margin")
+    assert out[out.index(line) + 1].startswith("  the certificate leaves no margin")
 
 
 def test_joints_at_cap_against_hand_set_bounds():

@@ -199,7 +199,8 @@ def test_runs_whose_certified_bound_reaches_the_cap_are_counted(records):
         "  log: in 2 of 3 runs V(0) certified no bound short of the gain's cap, "
         "(1 − 1e-6) Δ_i:"
     )
-    assert lines[lines.index(line) + 1].startswith("    there the barrier keeps no")
+    following = lines[lines.index(line) + 1]
+    assert following.startswith("    there the certificate leaves no")
     assert all(
         s.certified_at_cap is None for s in summarize(records, DESIGNS)
     )
