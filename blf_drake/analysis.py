@@ -151,7 +151,7 @@ def theorem_check(
         raise ValueError("the theorem check needs the run's analysis ports logged")
     ratio = true_chi_ratio(plant, true_arm, trajectory, gains, result)
     betas = batched_analysis.betas(gains, result.Ke)
-    bound = -betas * (np.sum(result.r**2, axis=1) + np.sum(result.e**2, axis=1))
+    bound = lyapunov_rate_bound(gains, result.r, result.e, result.Ke)
     slack = VDOT_TOLERANCE * max(1.0, float(np.max(np.abs(result.Vdot))))
     held = premises(
         result, plant, trajectory, gains, true_arm, design, conditions, ratio, betas

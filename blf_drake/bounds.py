@@ -39,16 +39,16 @@ class RhoEstimate:
     worst_ratio: float
 
 
-def _sample_region(plant, trajectory, Delta, alpha, r_max, duration, count, rng):
+def _sample_region(dynamics, trajectory, Delta, alpha, r_max, duration, count, rng):
     """(e, r, χ), each (count, n), at random points of the reachable region.
 
     The bound must hold for every mix of ‖e‖ and ‖r‖, so their sizes are
     drawn independently and uniformly (a uniform draw in the 2n-dimensional
     region would put nearly every sample at its surface, where ‖r‖ ≈ r_max
     lets ρ2 hide what only ρ1 can cover when r is small); a tenth of the
-    samples have r = 0 and a tenth e = 0. χ of the plant's default
-    parameters, for all samples at once
-    (:func:`blf_drake.batched_analysis.uncertain_dynamics`).
+    samples have r = 0 and a tenth e = 0. χ of the arm in ``dynamics`` (a
+    :class:`~blf_drake.batched_dynamics.BatchedInverseDynamics`), for all
+    samples at once (:func:`blf_drake.batched_analysis.uncertain_dynamics`).
     """
     n = len(Delta)
     times = np.empty(count)
@@ -63,7 +63,7 @@ def _sample_region(plant, trajectory, Delta, alpha, r_max, duration, count, rng)
     qd, qd_dot, qd_ddot = sample_trajectory(trajectory, times)
     q, v = qd - e, qd_dot - (r - alpha * e)
     chi = batched_analysis.uncertain_dynamics(
-        BatchedInverseDynamics(plant), alpha, q, v, qd, qd_dot, qd_ddot
+        dynamics, alpha, q, v, qd, qd_dot, qd_ddot
     )
     return e, r, chi
 
@@ -89,8 +89,9 @@ def estimate_rho(
     worst ratio is then measured on as many fresh samples.
     """
     rng = np.random.default_rng(seed)
+    dynamics = BatchedInverseDynamics(plant)  # the plant's default parameters
     e, r, chi = _sample_region(
-        plant, trajectory, Delta, alpha, r_max, duration, num_samples, rng
+        dynamics, trajectory, Delta, alpha, r_max, duration, num_samples, rng
     )
     a = np.linalg.norm(e, axis=1)
     b = np.linalg.norm(r, axis=1)
@@ -115,7 +116,7 @@ def estimate_rho(
     rho1, rho2 = margin * rho1, margin * rho2_for(rho1)
 
     e, r, chi = _sample_region(
-        plant, trajectory, Delta, alpha, r_max, duration, num_samples, rng
+        dynamics, trajectory, Delta, alpha, r_max, duration, num_samples, rng
     )
     some = np.any(e, axis=1) | np.any(r, axis=1)
     bound = rho1 * np.linalg.norm(e[some], axis=1) + rho2 * np.linalg.norm(
