@@ -18,11 +18,13 @@ venv: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/python -m blf_drake run paper --json results/paper.json --plots results
 
+# ruff, and the import contracts of pyproject.toml ([tool.importlinter]).
 lint: $(STAMP)
 	$(BIN)/ruff check blf_drake tests notebooks
+	$(BIN)/lint-imports
 
 notebooks: $(STAMP)
-	$(BIN)/python -m blf_drake.notebook_runner --output-dir results/notebooks notebooks/*.ipynb
+	$(BIN)/python -m blf_drake.outputs.notebook_runner --output-dir results/notebooks notebooks/*.ipynb
 
 # JupyterLab (the `notebooks` extra) in the same .venv, on the notebooks.
 $(LAB_STAMP): $(STAMP)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
-from blf_drake.arms import add_arm
+from blf_drake.model.arms import add_arm
 
 
 @pytest.fixture(scope="session")

@@ -16,13 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blf_drake import animation
-from blf_drake.scenario import (
-    PreparedScenario,
-    load_scenario,
-    parse_scenario,
-    prepare,
-)
+from blf_drake.outputs import animation
+from blf_drake.scenario import PreparedScenario, load_scenario, parse_scenario, prepare
 
 DURATION = 0.2
 ARM_PATH = "/drake/visualizer/two_link_direct_drive"

@@ -43,7 +43,7 @@ def test_the_names_the_readme_and_notebooks_use_are_exported():
         "run_design",
     }
     assert used <= set(blf_drake.__all__)
-    from blf_drake import animation, plots  # submodules still import as such
+    from blf_drake.outputs import animation, plots  # submodules still import as such
 
     assert callable(plots.plot_tracking_errors) and callable(animation.record_run)
 

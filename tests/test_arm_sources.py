@@ -18,9 +18,8 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.parsing import ModelDirectives
 from pydrake.systems.framework import DiagramBuilder
 
-from blf_drake.arms import ArmSource
-from blf_drake.cli import main
-from blf_drake.diagram import MakeArmPlant
+from blf_drake.cli.main import main
+from blf_drake.model.arms import ArmSource
 from blf_drake.scenario import (
     ScenarioError,
     find_scenario,
@@ -28,7 +27,8 @@ from blf_drake.scenario import (
     parse_scenario,
     prepare,
 )
-from blf_drake.sweep_records import scenario_identity
+from blf_drake.sweep.records import scenario_identity
+from blf_drake.systems.diagram import MakeArmPlant
 
 MODELS = Path(__file__).parent / "models"
 IIWA_SDF = "package://drake_models/iiwa_description/sdf/iiwa14_no_collision.sdf"
@@ -390,7 +390,7 @@ GRIPPED_IIWA = (
 def test_exact_regressor_on_arms_loaded_by_directives(text, base):
     """Continuous, prismatic joints, a massless link, a fixed tool frame with a
     mesh, drives; a second model welded on: Y θ is Drake's inverse dynamics."""
-    from blf_drake.regressor import JointTorqueRegressor
+    from blf_drake.model.regressor import JointTorqueRegressor
 
     source = ArmSource(
         directives=directives(text),

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from blf_drake.barriers import (
+from blf_drake.law.barriers import (
     ConstantGain,
     LogBarrier,
     TanBarrier,

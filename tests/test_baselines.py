@@ -12,11 +12,9 @@ import pytest
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-from blf_drake.arms import add_arm, scaled_model_context
-from blf_drake.barrier_filter import BarrierFilterGains, ControlBarrierFilter
-from blf_drake.baselines import ComputedTorqueController, ComputedTorqueGains
-from blf_drake.diagram import ConnectClosedLoop, MakeArmPlant, MakeRegressor
-from blf_drake.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
+from blf_drake.model.arms import add_arm, scaled_model_context
+from blf_drake.model.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
+from blf_drake.model.trajectories import SineRamp
 from blf_drake.scenario import (
     ScenarioError,
     find_scenario,
@@ -26,13 +24,15 @@ from blf_drake.scenario import (
     report_design,
     run_design,
 )
-from blf_drake.simulation import Simulate
-from blf_drake.slotine_li import (
+from blf_drake.systems.barrier_filter import BarrierFilterGains, ControlBarrierFilter
+from blf_drake.systems.baselines import ComputedTorqueController, ComputedTorqueGains
+from blf_drake.systems.diagram import ConnectClosedLoop, MakeArmPlant, MakeRegressor
+from blf_drake.systems.simulation import Simulate
+from blf_drake.systems.slotine_li import (
     SlotineLiController,
     SlotineLiGains,
     slotine_li_regressor,
 )
-from blf_drake.trajectories import SineRamp
 
 COMPARE = find_scenario("compare").read_text()
 

@@ -1,7 +1,7 @@
 """The analysis computed after a run equals the controller's ports on the run.
 
 A run through ``simulate_design`` logs no analysis port and computes e, r,
-Ke, V and V̇ afterwards, batched (:mod:`blf_drake.batched_analysis`); the same
+Ke, V and V̇ afterwards, batched (:mod:`blf_drake.analysis.batched`); the same
 loop built with its ports logged (``simulate_design(log_ports=True)``) gives
 the ports' values. Both are compared sample by sample.
 """
@@ -13,18 +13,15 @@ from importlib.resources import files
 import numpy as np
 import pytest
 
-from blf_drake.analysis import lyapunov_rate_bound, true_chi_ratio
-from blf_drake.barriers import TanBarrier
-from blf_drake.batched_analysis import betas, chi_ratios
-from blf_drake.batched_dynamics import BatchedInverseDynamics
-from blf_drake.bounds import chi_ratio
-from blf_drake.config import parse_scenario
-from blf_drake.control_law import beta
-from blf_drake.desired_regressor import sample_trajectory
-from blf_drake.scenario import (
-    prepare,
-    simulate_design,
-)
+from blf_drake.analysis.batched import betas, chi_ratios
+from blf_drake.analysis.chi_bound import chi_ratio
+from blf_drake.analysis.metrics import lyapunov_rate_bound, true_chi_ratio
+from blf_drake.law.barriers import TanBarrier
+from blf_drake.law.control_law import beta
+from blf_drake.model.batched_dynamics import BatchedInverseDynamics
+from blf_drake.model.desired_regressor import sample_trajectory
+from blf_drake.scenario import prepare, simulate_design
+from blf_drake.scenario.loading import parse_scenario
 
 ANALYSIS = ("e", "r", "Ke", "V", "Vdot")
 #: Measured: at most 1e-15 relative to max(1, max |x|).

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from blf_drake.bench import (
+from blf_drake.bench.suite import (
     ANALYSIS_TARGET,
     BENCH_SCENARIOS,
     CONTRACT,

@@ -12,11 +12,8 @@ import time
 import numpy as np
 import pytest
 
-from blf_drake import integrators, simulation
-from blf_drake.cli import main
-from blf_drake.config import DEFAULT_MAX_LOG_MEGABYTES, SimulatorSettingsConfig
-from blf_drake.desired_regressor import DesiredRegressorTable
-from blf_drake.diagram import MakeRegressor
+from blf_drake.cli.main import main
+from blf_drake.model.desired_regressor import DesiredRegressorTable
 from blf_drake.scenario import (
     ScenarioError,
     build_loop,
@@ -26,6 +23,9 @@ from blf_drake.scenario import (
     run_design,
 )
 from blf_drake.scenario.budgets import ACCURACY_PER_DELTA, TABLE_PERIOD, log_values
+from blf_drake.scenario.schema import DEFAULT_MAX_LOG_MEGABYTES, SimulatorSettingsConfig
+from blf_drake.systems import integrators, simulation
+from blf_drake.systems.diagram import MakeRegressor
 
 PAPER = find_scenario("paper").read_text()
 

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from blf_drake.bounds import estimate_rho
-from blf_drake.dynamics import uncertain_dynamics
+from blf_drake.analysis.chi_bound import estimate_rho
+from blf_drake.model.dynamics import uncertain_dynamics
+from blf_drake.model.trajectories import SineRamp
 from blf_drake.scenario import (
     find_scenario,
     load_scenario,
@@ -13,7 +14,6 @@ from blf_drake.scenario import (
     report_design,
     run_design,
 )
-from blf_drake.trajectories import SineRamp
 
 P1, P2, P3 = 3.473, 0.196, 0.242
 FD = np.diag([5.3, 1.1])

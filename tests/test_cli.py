@@ -9,8 +9,14 @@ from types import SimpleNamespace
 
 import pytest
 
-from blf_drake.analysis import joints_at_cap
-from blf_drake.cli import exit_status, main, record_status
+from blf_drake.analysis.metrics import joints_at_cap
+from blf_drake.cli.main import exit_status, main, record_status
+from blf_drake.outputs.tables import (
+    certificate_notes,
+    display_width,
+    format_table,
+    theorem_cell,
+)
 from blf_drake.scenario import (
     find_scenario,
     load_scenario,
@@ -18,12 +24,6 @@ from blf_drake.scenario import (
     report_design,
     run_design,
     shipped_scenarios,
-)
-from blf_drake.tables import (
-    certificate_notes,
-    display_width,
-    format_table,
-    theorem_cell,
 )
 
 # The keys of each design's entry, as the CLI contract lists them.

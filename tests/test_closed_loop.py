@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from blf_drake.analysis import PREMISES, design_report
+from blf_drake.analysis.metrics import PREMISES, design_report
 from blf_drake.scenario import (
     find_scenario,
     load_scenario,

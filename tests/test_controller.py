@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from blf_drake.barriers import ConstantGain, LogBarrier, TanBarrier
-from blf_drake.control_law import ControlGains, damping_gain, rho, robust_gain
-from blf_drake.controller import ConstrainedAdaptiveController
-from blf_drake.desired_regressor import DesiredRegressorTable
-from blf_drake.regressor import TwoLinkPaperRegressor
-from blf_drake.trajectories import SineRamp
+from blf_drake.law.barriers import ConstantGain, LogBarrier, TanBarrier
+from blf_drake.law.control_law import ControlGains, damping_gain, rho, robust_gain
+from blf_drake.model.desired_regressor import DesiredRegressorTable
+from blf_drake.model.paper_regressor import TwoLinkPaperRegressor
+from blf_drake.model.trajectories import SineRamp
+from blf_drake.systems.controller import ConstrainedAdaptiveController
 
 DELTA = np.array([0.1, 0.1])
 THETA = np.array([3.473, 0.196, 0.242, 5.3, 1.1])

@@ -14,14 +14,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blf_drake import design, design_model
-from blf_drake.arms import find_model
-from blf_drake.barriers import make_gain_design
-from blf_drake.config import ControllerConfig, yaml_fields
-from blf_drake.control_law import gain_condition_margin
-from blf_drake.design import add_design_arguments, design_command, design_gains
-from blf_drake.design_assess import Load, holding_gain, peak_error
-from blf_drake.design_report import CONTRACT_KEYS
+from blf_drake.cli.arguments import add_design_arguments
+from blf_drake.cli.design_command import design_command
+from blf_drake.design import gains as design
+from blf_drake.design import linearization
+from blf_drake.design.gains import design_gains
+from blf_drake.design.load import Load, holding_gain, peak_error
+from blf_drake.design.report import CONTRACT_KEYS
+from blf_drake.law.barriers import make_gain_design
+from blf_drake.law.control_law import gain_condition_margin
+from blf_drake.model.arms import find_model
 from blf_drake.scenario import (
     ScenarioError,
     find_scenario,
@@ -30,6 +32,8 @@ from blf_drake.scenario import (
     report_design,
     run_design,
 )
+from blf_drake.scenario.schema import ControllerConfig
+from blf_drake.scenario.shape import yaml_fields
 
 #: A coarser scan than the default (41 points) keeps the shared design short.
 TEST_GRID = np.logspace(-1.0, 4.0, 16)
@@ -89,10 +93,10 @@ def designed(tmp_path_factory):
 # ----------------------------------------------------------- the loop model
 
 
-def one_dof(m: float, alpha: float = 0.0, Yd=None) -> design_model.LoopSamples:
+def one_dof(m: float, alpha: float = 0.0, Yd=None) -> linearization.LoopSamples:
     """One frozen sample of a 1-dof arm m q̈ = τ (a double integrator)."""
     Ys = np.zeros((1, 0)) if Yd is None else np.array([[Yd]])
-    return design_model.LoopSamples(
+    return linearization.LoopSamples(
         times=np.zeros(1),
         M=np.array([[[m]]]),
         Ys=(Ys,),
@@ -117,10 +121,10 @@ def test_one_dof_rates_are_the_largest_roots_of_their_pencils(Ke0):
     samples = one_dof(m)
     D, K, a = np.array([[d]]), np.array([Ke0]), np.array([alpha])
     np.testing.assert_allclose(
-        design_model.model_rate(samples, D, K, a), np.max(np.abs(model))
+        linearization.model_rate(samples, D, K, a), np.max(np.abs(model))
     )
     np.testing.assert_allclose(
-        design_model.linearized_rates(samples, D, K, a), [np.max(np.abs(arm))]
+        linearization.linearized_rates(samples, D, K, a), [np.max(np.abs(arm))]
     )
 
 
@@ -129,25 +133,25 @@ def test_adaptation_adds_the_oscillator_of_yd_gamma_ydT():
     s = ±i Y/√m, |s| = Y/√m (and s = −α from e)."""
     m, Y = 2.0, 6.0
     samples = one_dof(m, Yd=Y)
-    rate = design_model.model_rate(
+    rate = linearization.model_rate(
         samples, np.zeros((1, 1)), np.zeros(1), np.array([0.1])
     )
     np.testing.assert_allclose(rate, Y / math.sqrt(m))
 
 
 def test_rk2_stable_step_on_and_off_the_real_axis():
-    np.testing.assert_allclose(design_model.rk2_stable_step(np.array([-4.0])), 0.5)
+    np.testing.assert_allclose(linearization.rk2_stable_step(np.array([-4.0])), 0.5)
 
     def growth(z):
         return abs(1.0 + z + z * z / 2.0)
 
     for angle, shorter in ((0.6, True), (0.8, False)):  # the region is an oval
         lam = 10.0 * np.exp(1j * angle * np.pi)
-        h = design_model.rk2_stable_step(np.array([lam, np.conj(lam)]))
+        h = linearization.rk2_stable_step(np.array([lam, np.conj(lam)]))
         assert (h < 2.0 / abs(lam)) == shorter
         np.testing.assert_allclose(growth(h * lam), 1.0)
         assert growth(0.99 * h * lam) < 1.0 < growth(1.01 * h * lam)
-    assert design_model.rk2_stable_step(np.array([5j, -5j])) == 0.0
+    assert linearization.rk2_stable_step(np.array([5j, -5j])) == 0.0
 
 
 def test_sample_period_of_a_damped_integrator_is_2m_over_d():
@@ -156,15 +160,15 @@ def test_sample_period_of_a_damped_integrator_is_2m_over_d():
     m, d = 0.3, 12.0
     samples = one_dof(m)
     D = np.array([[d]])
-    period = design_model.sample_period(samples, D, np.zeros(1), np.zeros(1))
+    period = linearization.sample_period(samples, D, np.zeros(1), np.zeros(1))
     np.testing.assert_allclose(period, 2.0 * m / d, rtol=2e-3)
-    np.testing.assert_allclose(design_model.sample_period_rule(samples, D), 2 * m / d)
+    np.testing.assert_allclose(linearization.sample_period_rule(samples, D), 2 * m / d)
 
 
 def test_expm_of_a_rotation():
     w, t = 3.0, 0.7
     np.testing.assert_allclose(
-        design_model.expm(np.array([[0.0, -w], [w, 0.0]]) * t),
+        linearization.expm(np.array([[0.0, -w], [w, 0.0]]) * t),
         [[np.cos(w * t), -np.sin(w * t)], [np.sin(w * t), np.cos(w * t)]],
         atol=1e-13,
     )
@@ -173,7 +177,7 @@ def test_expm_of_a_rotation():
 @pytest.fixture(scope="module")
 def paper_samples():
     prepared = prepare(load_scenario("paper"))
-    return prepared, design_model.loop_samples(prepared, 11)
+    return prepared, linearization.loop_samples(prepared, 11)
 
 
 def test_arm_jacobian_at_rest_is_minus_m_inverse_damping(paper_samples):
@@ -188,10 +192,10 @@ def test_arm_jacobian_at_rest_is_minus_m_inverse_damping(paper_samples):
 def test_rate_bound_covers_the_arms_own_linearization(paper_samples, Ke0):
     prepared, samples = paper_samples
     g = prepared.gains
-    D = design_model.damping(g.Kr, g.kn * g.rho1[0] ** 2 + g.rho2[0])
+    D = linearization.damping(g.Kr, g.kn * g.rho1[0] ** 2 + g.rho2[0])
     K = np.full(2, Ke0)
-    real = np.max(design_model.linearized_rates(samples, D, K, g.alpha))
-    bound = design_model.rate_bound(samples, D, K, g.alpha, g.rho1[0], g.rho2[0])
+    real = np.max(linearization.linearized_rates(samples, D, K, g.alpha))
+    bound = linearization.rate_bound(samples, D, K, g.alpha, g.rho1[0], g.rho2[0])
     assert real <= bound
 
 
@@ -353,7 +357,7 @@ def test_unwritable_output_refused_before_anything_runs(tmp_path):
 
 
 def test_the_command_line_has_the_design_command(capsys):
-    from blf_drake.cli import main
+    from blf_drake.cli.main import main
 
     assert main(["design", "no_such_scenario"]) == 2
     err = capsys.readouterr().err.strip().splitlines()

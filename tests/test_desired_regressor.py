@@ -12,18 +12,18 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from blf_drake.bench import random_revolute_arm
-from blf_drake.desired_regressor import (
+from blf_drake.bench.suite import random_revolute_arm
+from blf_drake.model.desired_regressor import (
     BatchedJointTorqueRegressor,
     DesiredRegressorTable,
     calc_regressor_batch,
 )
-from blf_drake.diagram import MakeArmPlant, MakeRegressor
-from blf_drake.dynamics import inverse_dynamics
-from blf_drake.integrators import IntegratorSettings
-from blf_drake.regressor import JointTorqueRegressor
+from blf_drake.model.dynamics import inverse_dynamics
+from blf_drake.model.regressor import JointTorqueRegressor
+from blf_drake.model.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
 from blf_drake.scenario import build_loop, load_scenario, prepare
-from blf_drake.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
+from blf_drake.systems.diagram import MakeArmPlant, MakeRegressor
+from blf_drake.systems.integrators import IntegratorSettings
 
 # Measured at 500 random off-grid times over 10 s at a 1 ms grid (paper and
 # automatic_base regressors of the two-link arm, automatic_base of the iiwa14),

@@ -15,9 +15,13 @@ import pytest
 from arms import DRIVEN_ARM_URDF, driven_arm
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from blf_drake.arms import moving_bodies, scale_parameters
-from blf_drake.diagram import MakeRegressor
-from blf_drake.regressor import JointTorqueRegressor
+from blf_drake.model.arms import moving_bodies, scale_parameters
+from blf_drake.model.regressor import JointTorqueRegressor
+from blf_drake.model.true_arm import (
+    damped_joints,
+    scale_true_parameters,
+    true_theta_parts,
+)
 from blf_drake.scenario import (
     ScenarioError,
     find_scenario,
@@ -26,8 +30,8 @@ from blf_drake.scenario import (
     report_design,
     simulate_design,
 )
-from blf_drake.sweep import draw_run, run_sweep
-from blf_drake.true_arm import damped_joints, scale_true_parameters, true_theta_parts
+from blf_drake.sweep.monte_carlo import draw_run, run_sweep
+from blf_drake.systems.diagram import MakeRegressor
 
 PAPER = find_scenario("paper").read_text()
 

@@ -16,8 +16,7 @@ from pathlib import Path
 import pytest
 from pydrake.systems.analysis import GetIntegrationSchemes
 
-from blf_drake.cli import main
-from blf_drake.config import SweepConfig
+from blf_drake.cli.main import main
 from blf_drake.scenario import (
     Scenario,
     ScenarioError,
@@ -27,6 +26,7 @@ from blf_drake.scenario import (
     prepare,
     run_design,
 )
+from blf_drake.scenario.schema import SweepConfig
 
 PAPER = find_scenario("paper").read_text()
 COMPARE = find_scenario("compare").read_text()

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from blf_drake.cli import main
+from blf_drake.cli.main import main
 from blf_drake.scenario import find_scenario, load_scenario, prepare
 
 PAPER = find_scenario("paper").read_text()

@@ -1,9 +1,9 @@
 """The Newton–Euler paths against the AutoDiff regressor and Drake's dynamics.
 
 Two independent computations compared: ``JointTorqueRegressor.calc`` (spatial
-Newton–Euler, :mod:`blf_drake.newton_euler`) against ``calc_autodiff``
+Newton–Euler, :mod:`blf_drake.model.newton_euler`) against ``calc_autodiff``
 (AutoDiffXd through Drake's own inverse dynamics), and Y θ and the batched
-inverse dynamics (:mod:`blf_drake.batched_dynamics`) against Drake's
+inverse dynamics (:mod:`blf_drake.model.batched_dynamics`) against Drake's
 ``CalcInverseDynamics``, ``CalcMassMatrix`` and ``CalcBiasTerm``.
 """
 
@@ -21,17 +21,17 @@ from pydrake.multibody.tree import (
     SpatialInertia,
 )
 
-from blf_drake.arms import add_arm
-from blf_drake.batched_analysis import uncertain_dynamics as uncertain_dynamics_batch
-from blf_drake.batched_dynamics import BatchedInverseDynamics
-from blf_drake.bench import random_revolute_arm
-from blf_drake.dynamics import (
+from blf_drake.analysis.batched import uncertain_dynamics as uncertain_dynamics_batch
+from blf_drake.bench.suite import random_revolute_arm
+from blf_drake.model.arms import add_arm
+from blf_drake.model.batched_dynamics import BatchedInverseDynamics
+from blf_drake.model.dynamics import (
     coriolis_bilinear,
     inverse_dynamics,
     mass_matrix,
     uncertain_dynamics,
 )
-from blf_drake.regressor import JointTorqueRegressor
+from blf_drake.model.regressor import JointTorqueRegressor
 
 #: Measured: at most 2e-15 (relative to max |Y|, or to ‖τ‖) on these arms.
 RTOL = 1e-12

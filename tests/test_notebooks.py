@@ -1,7 +1,7 @@
 """The notebooks: committed without outputs, and run clean with short horizons.
 
 Each notebook runs in a kernel of this interpreter (see
-:mod:`blf_drake.notebook_runner`) in a temporary folder; any error, any
+:mod:`blf_drake.outputs.notebook_runner`) in a temporary folder; any error, any
 stderr output and any warning in an output fails it, and so does a file it
 writes anywhere but its working folder (``make notebooks`` once wrote
 ``results/notebooks/results/``).
@@ -16,7 +16,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from blf_drake.notebook_runner import (
+from blf_drake.outputs.notebook_runner import (
     DURATION_VARIABLE,
     EXTRA,
     execute_notebook,
@@ -110,7 +110,7 @@ def test_problems_are_found():
 def test_the_runner_names_the_extra_it_needs():
     """As from an installed package without Jupyter: one line, status 2."""
     hide = "import sys, runpy; sys.modules['nbformat'] = None; sys.argv = ['x']; "
-    run = "runpy.run_module('blf_drake.notebook_runner', run_name='__main__')"
+    run = "runpy.run_module('blf_drake.outputs.notebook_runner', run_name='__main__')"
     done = subprocess.run(
         [sys.executable, "-c", hide + run], capture_output=True, text=True, timeout=60
     )
@@ -129,7 +129,7 @@ def test_the_runner_writes_the_executed_copy_and_its_time(tmp_path):
         notebook,
     )
     out = tmp_path / "out"
-    runner = [sys.executable, "-m", "blf_drake.notebook_runner"]
+    runner = [sys.executable, "-m", "blf_drake.outputs.notebook_runner"]
     done = subprocess.run(
         [*runner, str(notebook), "--output-dir", str(out)],
         capture_output=True,

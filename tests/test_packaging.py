@@ -41,9 +41,14 @@ def test_wheel_holds_models_and_scenarios(wheel):
         "blf_drake/models/iiwa14.urdf",
         "blf_drake/scenarios/paper.yaml",
         "blf_drake/scenarios/iiwa14.yaml",
-        "blf_drake/controller.py",
     ):
         assert member in names
+    # Every module of every subpackage (a subpackage left out of
+    # pyproject.toml's list would be missing from the wheel).
+    source = Path(__file__).parents[1] / "blf_drake"
+    modules = {f"blf_drake/{p.relative_to(source)}" for p in source.rglob("*.py")}
+    assert "blf_drake/systems/controller.py" in modules
+    assert modules - names == set()
 
 
 def test_installed_package_runs_the_paper_scenario(wheel, tmp_path):
@@ -72,7 +77,7 @@ def test_installed_package_runs_the_paper_scenario(wheel, tmp_path):
             sys.executable,
             "-c",
             "import blf_drake, sys; print(blf_drake.__file__);"
-            "from blf_drake.cli import main; sys.exit(main(['run', 'paper',"
+            "from blf_drake.cli.main import main; sys.exit(main(['run', 'paper',"
             " '--duration', '0.05']))",
         ],
         cwd=tmp_path,

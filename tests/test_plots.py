@@ -13,8 +13,8 @@ import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.image import imread
 
-from blf_drake import gain_plots, plots
-from blf_drake.cli import format_table
+from blf_drake.cli.main import format_table
+from blf_drake.outputs import gain_plots, plots
 from blf_drake.scenario import (
     build_loop,
     load_scenario,

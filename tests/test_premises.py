@@ -9,12 +9,12 @@ the paper scenario) keep the file to seconds.
 """
 
 import json
+import re
 
 import numpy as np
 import pytest
 
-from blf_drake.analysis import PREMISES, THEOREM_KEYS
-from blf_drake.faults import noise_sample
+from blf_drake.analysis.metrics import PREMISES, THEOREM_KEYS
 from blf_drake.scenario import (
     build_loop,
     find_scenario,
@@ -23,6 +23,7 @@ from blf_drake.scenario import (
     report_design,
     run_design,
 )
+from blf_drake.systems.faults import noise_sample
 
 PAPER = find_scenario("paper").read_text()
 RK2 = (
@@ -82,10 +83,12 @@ def test_clean_paper_run_meets_every_premise(design):
     np.testing.assert_allclose(
         simpson(result.Vdot, result.t), result.V[-1] - result.V[0], rtol=1e-6
     )
-    assert (
-        "to 1.6e-16 (relative) at 9 logged states"
-        in (report["premises"]["model_class"]["detail"])
-    )
+    # The paper's closed form is exact: Y θ_true equals Drake's inverse
+    # dynamics to rounding (its last digits vary with the machine's SIMD).
+    detail = report["premises"]["model_class"]["detail"]
+    match = re.search(r"to (\S+) \(relative\) at 9 logged states", detail)
+    assert match, detail
+    assert float(match.group(1)) < 1e-14
 
 
 def test_chi_bound_fails_with_too_small_rho():

@@ -20,8 +20,9 @@ from pydrake.multibody.tree import (
 )
 from pydrake.systems.framework import DiagramBuilder
 
-from blf_drake.dynamics import inverse_dynamics
-from blf_drake.regressor import JointTorqueRegressor, TwoLinkPaperRegressor
+from blf_drake.model.dynamics import inverse_dynamics
+from blf_drake.model.paper_regressor import TwoLinkPaperRegressor
+from blf_drake.model.regressor import JointTorqueRegressor
 
 
 def load_model(file_name: str, time_step: float = 0.0) -> MultibodyPlant:
@@ -339,7 +340,7 @@ def test_unsupported_plant_raises(make_plant, match):
 
 def drake_inverse_dynamics(plant, context, q, v, vd) -> np.ndarray:
     """Drake's M vd + C v + G + Fd v, reflected inertia included (written out
-    here, independent of blf_drake.dynamics)."""
+    here, independent of blf_drake.model.dynamics)."""
     plant.SetPositions(context, q)
     plant.SetVelocities(context, v)
     forces = MultibodyForces(plant)

@@ -14,12 +14,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Sine, VectorLogSink
 
-from blf_drake.cli import main
-from blf_drake.control_law import control_torque, filtered_error
-from blf_drake.diagram import MakeRegressor
-from blf_drake.period_search import bracket_threshold, largest_sample_period
-from blf_drake.sample_hold import SampleAndHold, check_period
-from blf_drake.sampled import SampledConstrainedAdaptiveController
+from blf_drake.cli.main import main
+from blf_drake.law.control_law import control_torque, filtered_error
 from blf_drake.scenario import (
     ScenarioError,
     find_scenario,
@@ -29,6 +25,10 @@ from blf_drake.scenario import (
     report_design,
     run_design,
 )
+from blf_drake.sweep.period_search import bracket_threshold, largest_sample_period
+from blf_drake.systems.diagram import MakeRegressor
+from blf_drake.systems.sample_hold import SampleAndHold, check_period
+from blf_drake.systems.sampled import SampledConstrainedAdaptiveController
 
 #: Over 2 s of the paper scenario at T = 1 ms: |e_sampled − e_continuous|
 #: (Δ = 0.1 rad; measured 1.3e-4 for log/tan, 2.1e-4 for idc_exact),

@@ -12,10 +12,9 @@ import numpy as np
 import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from blf_drake import sweep as sweep_module
-from blf_drake.cli import main
-from blf_drake.desired_regressor import DesiredRegressorTable
-from blf_drake.faults import Faults, MeasurementNoise, noise_sample
+from blf_drake.cli.main import main
+from blf_drake.model.desired_regressor import DesiredRegressorTable
+from blf_drake.model.true_arm import add_payload
 from blf_drake.scenario import (
     ScenarioError,
     check,
@@ -26,10 +25,11 @@ from blf_drake.scenario import (
     report_design,
     run_design,
 )
-from blf_drake.sweep import draw_run, run_sweep
-from blf_drake.sweep_records import without_timing
-from blf_drake.sweep_summary import summarize
-from blf_drake.true_arm import add_payload
+from blf_drake.sweep import monte_carlo as sweep_module
+from blf_drake.sweep.monte_carlo import draw_run, run_sweep
+from blf_drake.sweep.records import without_timing
+from blf_drake.sweep.summary import summarize
+from blf_drake.systems.faults import Faults, MeasurementNoise, noise_sample
 
 DURATION = 0.3
 DESIGNS = ("tan", "idc_nominal")

@@ -23,19 +23,20 @@ import distributed
 import psutil
 import pytest
 
-from blf_drake import sweep as sweep_module
-from blf_drake import sweep_cluster, sweep_tasks
-from blf_drake.cli import main
+from blf_drake.cli.main import main
 from blf_drake.scenario import ScenarioError, load_scenario
-from blf_drake.sweep import SweepIncompleteError, Task, run_sweep
-from blf_drake.sweep_cluster import (
+from blf_drake.sweep import cluster as sweep_cluster
+from blf_drake.sweep import monte_carlo as sweep_module
+from blf_drake.sweep import tasks as sweep_tasks
+from blf_drake.sweep.cluster import (
     DaskPool,
     ProcessPool,
     SchedulerSpec,
     parse_scheduler,
 )
-from blf_drake.sweep_records import without_timing
-from blf_drake.sweep_tasks import deadline
+from blf_drake.sweep.monte_carlo import SweepIncompleteError, Task, run_sweep
+from blf_drake.sweep.records import without_timing
+from blf_drake.sweep.tasks import deadline
 
 DURATION = 0.4
 DESIGNS = ("tan", "const")

@@ -10,11 +10,11 @@ import json
 
 import pytest
 
-from blf_drake.cli import main
+from blf_drake.cli.main import main
 from blf_drake.scenario import ScenarioError, find_scenario, load_scenario
 from blf_drake.scenario import parse_scenario as parse
-from blf_drake.sweep import run_sweep
-from blf_drake.sweep_records import SweepFile, SweepSettings, sweep_header
+from blf_drake.sweep.monte_carlo import run_sweep
+from blf_drake.sweep.records import SweepFile, SweepSettings, sweep_header
 
 PAPER = find_scenario("paper").read_text()
 RECORD = {"run": 0, "design": "tan", "draws": {}, "error": "ValueError: x"}

@@ -7,20 +7,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blf_drake.sweep_plots import (
+from blf_drake.outputs.sweep_plots import (
     plot_ecdf,
     plot_ecdf_by_conditions,
     plot_ratio_against_scale,
     write_sweep_figures,
 )
-from blf_drake.sweep_summary import (
+from blf_drake.outputs.tables import format_sweep_table
+from blf_drake.sweep.summary import (
     claim_lines,
     count_text,
     ratio_text,
     summarize,
     worst_ratio,
 )
-from blf_drake.tables import format_sweep_table
 
 DESIGNS = ("log", "tan", "idc_exact")
 

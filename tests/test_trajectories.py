@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from pydrake.symbolic import Expression, Variable, exp, sin
 
-from blf_drake.trajectories import DesiredTrajectorySource, SineRamp
+from blf_drake.model.trajectories import SineRamp
+from blf_drake.systems.trajectory_source import DesiredTrajectorySource
 
 AMPLITUDE = np.array([0.7, 1.2, -0.4])
 FREQUENCY = np.array([1.0, 2.5, 0.3])

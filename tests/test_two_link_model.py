@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from blf_drake.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
-from blf_drake.regressor import TwoLinkPaperRegressor
+from blf_drake.model.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
+from blf_drake.model.paper_regressor import TwoLinkPaperRegressor
 
 P1, P2, P3 = 3.473, 0.196, 0.242
 FD = np.array([5.3, 1.1])

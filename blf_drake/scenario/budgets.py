@@ -16,16 +16,11 @@ import math
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
-from blf_drake.barriers import GAIN_DESIGNS
-from blf_drake.config import (
-    Scenario,
-    ScenarioError,
-)
-from blf_drake.faults import (
-    Faults,
-)
-from blf_drake.integrators import IntegratorSettings
+from blf_drake.law.barriers import GAIN_DESIGNS
 from blf_drake.scenario.prepared import PreparedScenario
+from blf_drake.scenario.schema import Scenario, ScenarioError
+from blf_drake.systems.faults import Faults
+from blf_drake.systems.integrators import IntegratorSettings
 
 #: With error control, simulator.accuracy must be at most this × min Δ_i.
 ACCURACY_PER_DELTA = 1e-3
@@ -53,7 +48,7 @@ def check_budgets(prepared: PreparedScenario, duration: float) -> None:
 
 def log_values(plant: MultibodyPlant, num_parameters: int, analysis: bool) -> int:
     """The numbers a run logs per sample: the time and the signals that
-    :func:`blf_drake.diagram.ConnectClosedLoop` logs (with ``analysis``: e,
+    :func:`blf_drake.systems.diagram.ConnectClosedLoop` logs (with ``analysis``: e,
     r, Ke, V, V̇ too)."""
     n = plant.num_velocities()
     state = plant.num_positions() + n

@@ -1,9 +1,10 @@
 """Checking a loaded scenario against its arm, before anything runs.
 
 :func:`prepare` checks every value of a scenario (loaded by
-:mod:`blf_drake.config`) and builds its objects: the arm's plant, the
-trajectory, the gains of every design, the faults and the true arm. Errors
-are :class:`~blf_drake.config.ScenarioError`, naming the field and value.
+:mod:`blf_drake.scenario.loading`) and builds its objects: the arm's plant,
+the trajectory, the gains of every design, the faults and the true arm.
+Errors are :class:`~blf_drake.scenario.schema.ScenarioError`, naming the
+field and value.
 Besides each value on its own it refuses what would make a run hurt: a
 non-physical arm (:mod:`.physical`), a run past its budgets or an accuracy
 that cannot resolve the bound (:mod:`.budgets`). The parts are checked in
@@ -12,11 +13,20 @@ that cannot resolve the bound (:mod:`.budgets`). The parts are checked in
 
 import numpy as np
 
-from blf_drake import limits
-from blf_drake.barriers import GAIN_DESIGNS, make_gain_design
-from blf_drake.baselines import BASELINES
-from blf_drake.bounds import estimate_rho
-from blf_drake.config import (
+from blf_drake.analysis.chi_bound import estimate_rho
+from blf_drake.law.barriers import GAIN_DESIGNS, make_gain_design
+from blf_drake.law.control_law import ControlGains, check_vector
+from blf_drake.model import limits
+from blf_drake.scenario.budgets import check_accuracy, check_scenario_budgets
+from blf_drake.scenario.parts import (
+    make_trajectory,
+    prepare_baselines,
+    prepare_faults,
+    prepare_true_arm,
+)
+from blf_drake.scenario.physical import check_mass_matrix, make_plant
+from blf_drake.scenario.prepared import PreparedScenario
+from blf_drake.scenario.schema import (
     DESIGN_KEYS,
     DESIRED_REGRESSORS,
     REGRESSORS,
@@ -26,27 +36,12 @@ from blf_drake.config import (
     ScenarioError,
     SimulatorSettingsConfig,
     SweepConfig,
-    check_types,
-    yaml_fields,
 )
-from blf_drake.control_law import ControlGains, check_vector
-from blf_drake.diagram import (
-    MakeRegressor,
-)
-from blf_drake.integrators import IntegratorSettings, integration_schemes
-from blf_drake.scenario.budgets import (
-    check_accuracy,
-    check_scenario_budgets,
-)
-from blf_drake.scenario.parts import (
-    make_trajectory,
-    prepare_baselines,
-    prepare_faults,
-    prepare_true_arm,
-)
-from blf_drake.scenario.physical import check_mass_matrix, make_plant
-from blf_drake.scenario.prepared import PreparedScenario
+from blf_drake.scenario.shape import check_types, yaml_fields
 from blf_drake.scenario.values import checked, finite_number
+from blf_drake.systems.baselines import BASELINES
+from blf_drake.systems.diagram import MakeRegressor
+from blf_drake.systems.integrators import IntegratorSettings, integration_schemes
 
 
 def prepare(

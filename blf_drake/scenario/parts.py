@@ -9,10 +9,11 @@ from pathlib import Path
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
-from blf_drake import limits
-from blf_drake.barrier_filter import BarrierFilterGains
-from blf_drake.baselines import BASELINES, ComputedTorqueGains
-from blf_drake.config import (
+from blf_drake.law.control_law import ControlGains
+from blf_drake.model import limits
+from blf_drake.model.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
+from blf_drake.model.true_arm import TrueArm, true_theta_parts
+from blf_drake.scenario.schema import (
     NOMINAL_FALLBACK_SCALE,
     TRAJECTORY_KINDS,
     ControllerConfig,
@@ -20,14 +21,11 @@ from blf_drake.config import (
     ScenarioError,
     TrajectoryConfig,
 )
-from blf_drake.control_law import ControlGains
-from blf_drake.faults import (
-    Faults,
-)
 from blf_drake.scenario.values import finite_number
-from blf_drake.slotine_li import SlotineLiGains
-from blf_drake.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
-from blf_drake.true_arm import TrueArm, true_theta_parts
+from blf_drake.systems.barrier_filter import BarrierFilterGains
+from blf_drake.systems.baselines import BASELINES, ComputedTorqueGains
+from blf_drake.systems.faults import Faults
+from blf_drake.systems.slotine_li import SlotineLiGains
 
 
 def prepare_faults(f: FaultsConfig, plant: MultibodyPlant, vector) -> Faults:

@@ -11,15 +11,11 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-from blf_drake import limits
-from blf_drake.arms import ArmSource, moving_bodies
-from blf_drake.config import (
-    ScenarioError,
-)
-from blf_drake.diagram import (
-    MakeArmPlant,
-)
+from blf_drake.model import limits
+from blf_drake.model.arms import ArmSource, moving_bodies
+from blf_drake.scenario.schema import ScenarioError
 from blf_drake.scenario.values import checked
+from blf_drake.systems.diagram import MakeArmPlant
 
 #: M(q0) is singular when λmin ≤ this × λmax.
 MASS_MATRIX_RCOND = 1e-12
@@ -41,7 +37,7 @@ def _inertia_warnings():
         return True
 
     # A filter of the logger sees a record before any other filter added
-    # after it (blf_drake.arms hides the warnings of a model parsed again).
+    # after it (blf_drake.model.arms hides the warnings of a model parsed again).
     logger = logging.getLogger("drake")
     logger.addFilter(keep)
     try:

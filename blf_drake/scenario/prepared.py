@@ -10,22 +10,16 @@ from pydrake.common.yaml import yaml_dump_typed
 from pydrake.multibody.parsing import ModelDirectives
 from pydrake.multibody.plant import MultibodyPlant
 
-from blf_drake.barriers import GainDesign
-from blf_drake.bounds import RhoEstimate
-from blf_drake.config import (
-    Scenario,
-)
-from blf_drake.control_law import ControlGains
-from blf_drake.desired_regressor import DesiredRegressorTable
-from blf_drake.diagram import (
-    MakeRegressor,
-)
-from blf_drake.faults import (
-    Faults,
-)
-from blf_drake.integrators import IntegratorSettings
-from blf_drake.trajectories import DrakeTrajectory, SineRamp
-from blf_drake.true_arm import TrueArm
+from blf_drake.analysis.chi_bound import RhoEstimate
+from blf_drake.law.barriers import GainDesign
+from blf_drake.law.control_law import ControlGains
+from blf_drake.model.desired_regressor import DesiredRegressorTable
+from blf_drake.model.trajectories import DrakeTrajectory, SineRamp
+from blf_drake.model.true_arm import TrueArm
+from blf_drake.scenario.schema import Scenario
+from blf_drake.systems.diagram import MakeRegressor
+from blf_drake.systems.faults import Faults
+from blf_drake.systems.integrators import IntegratorSettings
 
 
 @dataclasses.dataclass
@@ -62,7 +56,7 @@ class PreparedScenario:
 
     def true_segments(self, duration: float = math.inf) -> list:
         """[(t_k, context of ``plant``)]: the true parameters from each t_k on
-        (:meth:`blf_drake.true_arm.TrueArm.segments`). Every change by default:
+        (:meth:`blf_drake.model.true_arm.TrueArm.segments`). Every change by default:
         one at or after a run's end has no sample after it (the sample at
         t_k is the one before the change), so it changes no analysis."""
         return self.true_arm.segments(self.plant, duration)

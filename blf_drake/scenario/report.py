@@ -1,16 +1,16 @@
 """The JSON report of a run: metrics, the theorem checked on it, notes."""
 
-from blf_drake import limits
-from blf_drake.analysis import (
+from blf_drake.analysis.metrics import (
     RunConditions,
     baseline_report,
     design_report,
     theorem_check,
 )
-from blf_drake.barriers import BARRIER_CAP_MARGIN
-from blf_drake.diagram import MakeRegressor
+from blf_drake.law.barriers import BARRIER_CAP_MARGIN
+from blf_drake.model import limits
 from blf_drake.scenario.prepared import PreparedScenario
-from blf_drake.simulation import SimulationResult
+from blf_drake.systems.diagram import MakeRegressor
+from blf_drake.systems.simulation import SimulationResult
 
 
 def _report_baseline(prepared: PreparedScenario, result: SimulationResult) -> dict:
@@ -83,7 +83,7 @@ def report_design(prepared: PreparedScenario, result: SimulationResult) -> dict:
     """The JSON report of one run: metrics, and the theorem checked on it.
 
     A paper design's report has ``premises`` (each of the theorem's premises
-    as it held on the run, :func:`blf_drake.analysis.premises`),
+    as it held on the run, :func:`blf_drake.analysis.metrics.premises`),
     ``theorem_conditions_hold`` (all of them held), ``guarantee_observed``
     and ``guarantee_detail`` (whether the run kept the promise), and
     ``barrier_domain_samples`` / ``barrier_domain_first_time`` (where the

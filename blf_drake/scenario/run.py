@@ -6,21 +6,17 @@ import math
 import numpy as np
 from pydrake.geometry import Meshcat
 
-from blf_drake.batched_analysis import fill_lyapunov_series
-from blf_drake.config import ScenarioError
-from blf_drake.controller import ConstrainedAdaptiveController
-from blf_drake.diagram import (
-    ClosedLoop,
-)
-from blf_drake.faults import (
-    replay_lyapunov,
-)
+from blf_drake.analysis.batched import fill_lyapunov_series
+from blf_drake.model.true_arm import segment_index
 from blf_drake.scenario.budgets import check_budgets
 from blf_drake.scenario.build import build_loop
 from blf_drake.scenario.prepared import PreparedScenario
-from blf_drake.simulation import Simulate, SimulationResult
-from blf_drake.slotine_li import fill_slotine_li_analysis
-from blf_drake.true_arm import segment_index
+from blf_drake.scenario.schema import ScenarioError
+from blf_drake.systems.controller import ConstrainedAdaptiveController
+from blf_drake.systems.diagram import ClosedLoop
+from blf_drake.systems.faults import replay_lyapunov
+from blf_drake.systems.simulation import Simulate, SimulationResult
+from blf_drake.systems.slotine_li import fill_slotine_li_analysis
 
 
 def run_design(
@@ -177,11 +173,11 @@ def complete_analysis(
     Slotine–Li's analysis ports are not logged by ConnectClosedLoop, and
     under faults the paper controller's own V̇ is at its measured state: V
     and V̇ are then evaluated from the logs, along the true state with the
-    applied τ (:func:`blf_drake.slotine_li.fill_slotine_li_analysis`,
+    applied τ (:func:`blf_drake.systems.slotine_li.fill_slotine_li_analysis`,
     :func:`faults.replay_lyapunov`). A run of the paper's continuous
     controller that did not log its analysis ports (:func:`simulate_design`
     does not) gets e, r, Ke, V and V̇ from its logs, batched
-    (:func:`blf_drake.batched_analysis.fill_lyapunov_series`).
+    (:func:`blf_drake.analysis.batched.fill_lyapunov_series`).
     """
     if not loop.loggers:
         return

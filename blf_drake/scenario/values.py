@@ -3,7 +3,7 @@ the law's ValueErrors turned into ScenarioErrors."""
 
 import math
 
-from blf_drake.config import ScenarioError
+from blf_drake.scenario.schema import ScenarioError
 
 
 def checked(check, *args, **kwargs):

@@ -1,0 +1,14 @@
+"""``python -m blf_drake.bench``: what the library costs, against Drake's own
+loop.
+
+- :mod:`.suite`: the cases, the targets and the command;
+- :mod:`.loops`: the closed loops timed (the paper's controller, Drake's
+  InverseDynamicsController, the Python floor);
+- :mod:`.costs`: one regressor sample, one Yd lookup, one table build, one
+  controller evaluation;
+- :mod:`.analysis`: a run's analysis against the state-only run;
+- :mod:`.sweep_scaling`: sweep runs per second against worker processes;
+- :mod:`.report`: the JSON report as text.
+
+Uses: :mod:`blf_drake.sweep`, :mod:`blf_drake.scenario` and everything below.
+"""

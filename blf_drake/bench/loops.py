@@ -1,0 +1,311 @@
+"""The bench's closed loops: how they are built, simulated and timed.
+
+Each arm runs its scenario's trajectory under (a) this project's controller
+(tan design, the scenario's gains, Yd from a
+:class:`~blf_drake.model.desired_regressor.DesiredRegressorTable`, no loggers),
+(b) Drake's C++ ``InverseDynamicsController`` on an exact copy of the plant
+(kp = 100, kd = 20, ki = 0, qd'' fed forward from the same
+``DesiredTrajectorySource``), (c) the plant alone at zero torque and (d) the
+Python floor: :class:`PythonFloorController`, the cheapest controller
+written in Python with the same ports (it reads its three inputs, so the
+trajectory source runs as in (a) and (b), and writes a constant τ), under
+each of :data:`INTEGRATORS`. One row per arm and integrator compares their
+wall times, integrator steps and derivative evaluations, and says whether
+run (a) is a valid timing: a run that ended past the barrier (or not
+finite) timed a diverged simulation, not the controller.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource
+
+from blf_drake.model.arms import ArmSource, add_arm
+from blf_drake.model.desired_regressor import DesiredRegressorTable
+from blf_drake.model.dynamics import inverse_dynamics
+from blf_drake.model.trajectories import DesiredTrajectory
+from blf_drake.scenario import PreparedScenario, build_loop
+from blf_drake.systems.controller import DeclareControllerInputPorts
+from blf_drake.systems.diagram import ClosedLoop, ConnectClosedLoop, MakeArmPlant
+from blf_drake.systems.integrators import IntegratorSettings
+from blf_drake.systems.trajectory_source import DesiredTrajectorySource
+
+INTEGRATORS = {
+    "rk3_error_control_1e-6": IntegratorSettings("runge_kutta3", 1e-6, 1e-3, True),
+    "rk2_fixed_1kHz": IntegratorSettings("runge_kutta2", 1e-6, 1e-3, False),
+}
+DESIGN = "tan"
+#: Drake's inverse-dynamics controller gains (ki = 0).
+IDC_KP, IDC_KD = 100.0, 20.0
+#: A run of (a) longer than this (s) is not repeated: its noise is small.
+LONG_RUN_S = 10.0
+
+
+def make_drake_idc_loop(
+    arm: str | ArmSource, trajectory: DesiredTrajectory
+) -> tuple[Diagram, MultibodyPlant]:
+    """The arm under Drake's InverseDynamicsController on an exact model."""
+    builder = DiagramBuilder()
+    plant = MakeArmPlant(builder, arm)
+    model = MultibodyPlant(0.0)
+    add_arm(model, arm)
+    model.Finalize()
+    n = plant.num_velocities()
+    idc = builder.AddNamedSystem(
+        "controller",
+        InverseDynamicsController(
+            model,
+            kp=np.full(n, IDC_KP),
+            ki=np.zeros(n),
+            kd=np.full(n, IDC_KD),
+            has_reference_acceleration=True,
+        ),
+    )
+    source = builder.AddNamedSystem(
+        "desired_trajectory", DesiredTrajectorySource(trajectory)
+    )
+    builder.Connect(plant.get_state_output_port(), idc.get_input_port_estimated_state())
+    builder.Connect(
+        source.GetOutputPort("desired_state"), idc.get_input_port_desired_state()
+    )
+    builder.Connect(
+        source.GetOutputPort("desired_acceleration"),
+        idc.get_input_port_desired_acceleration(),
+    )
+    _check_identity_actuation(plant)
+    builder.Connect(idc.get_output_port_control(), plant.get_actuation_input_port())
+    return builder.Build(), plant
+
+
+class PythonFloorController(LeafSystem):
+    """The cheapest Python controller in the loop: reads its inputs, writes τ0.
+
+    .. pydrake_system::
+
+        name: PythonFloorController
+        input_ports:
+        - estimated_state
+        - desired_state
+        - desired_acceleration
+        output_ports:
+        - generalized_force
+
+    ``generalized_force`` is the constant ``tau``; the three inputs are
+    evaluated first, as any controller must, so that what feeds them runs.
+    What a Python controller costs beyond this is its own work.
+    """
+
+    def __init__(self, tau: np.ndarray):
+        super().__init__()
+        tau = np.asarray(tau, dtype=float).copy()
+        inputs = DeclareControllerInputPorts(self, tau.size)
+
+        def calc(context, output):
+            for port in inputs:
+                port.Eval(context)
+            output.SetFromVector(tau)
+
+        self.DeclareVectorOutputPort(
+            "generalized_force",
+            BasicVector(tau.size),
+            calc,
+            prerequisites_of_calc={port.ticket() for port in inputs},
+        )
+
+
+def make_python_floor_loop(
+    arm: str | ArmSource, trajectory: DesiredTrajectory, q0: np.ndarray
+) -> tuple[Diagram, MultibodyPlant]:
+    """The arm under :class:`PythonFloorController` holding τ = G(q0), the
+    gravity torque of the initial pose (the arm stays near it)."""
+    builder = DiagramBuilder()
+    plant = MakeArmPlant(builder, arm)
+    n = plant.num_velocities()
+    gravity = inverse_dynamics(
+        plant, plant.CreateDefaultContext(), q0, np.zeros(n), np.zeros(n)
+    )
+    loop = ConnectClosedLoop(
+        builder,
+        plant,
+        PythonFloorController(gravity),
+        trajectory,
+        log_period=None,
+        name="python_floor",
+        Delta=np.full(n, np.inf),
+        stop_at_barrier=False,
+    )
+    return loop.diagram, plant
+
+
+def make_plant_only(arm: str | ArmSource) -> tuple[Diagram, MultibodyPlant]:
+    """The arm alone, at zero actuation."""
+    builder = DiagramBuilder()
+    plant = MakeArmPlant(builder, arm)
+    zero = builder.AddNamedSystem(
+        "zero_torque", ConstantVectorSource(np.zeros(plant.num_actuators()))
+    )
+    builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
+    return builder.Build(), plant
+
+
+def _check_identity_actuation(plant: MultibodyPlant) -> None:
+    # The IDC outputs generalized forces; the plant takes actuator inputs.
+    B = plant.MakeActuationMatrix()
+    if not np.array_equal(B, np.eye(B.shape[0])):
+        raise ValueError("the bench arms must have actuators in velocity order")
+
+
+def simulate_once(
+    diagram: Diagram,
+    plant: MultibodyPlant,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    duration: float,
+    integrator: IntegratorSettings,
+) -> tuple[dict, Simulator]:
+    """Wall time of Initialize + AdvanceTo, steps and derivative evaluations."""
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(integrator.to_simulator_config(), simulator)
+    plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    plant.SetPositions(plant_context, q0)
+    plant.SetVelocities(plant_context, v0)
+    start = time.perf_counter()
+    simulator.Initialize()
+    simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - start
+    stats = {
+        "wall_s": wall,
+        "steps": simulator.get_num_steps_taken(),
+        "derivative_evaluations": (
+            simulator.get_integrator().get_num_derivative_evaluations()
+        ),
+    }
+    return stats, simulator
+
+
+def error_over_delta(loop: ClosedLoop, simulator: Simulator) -> float:
+    """max |e_i|/Δ_i at the end of the run (≥ 1: it ended past the barrier).
+
+    Only the end: a monitor at every step would cost (a) 5 to 30 % more
+    (measured) and (b) has none.
+    """
+    controller = loop.controller
+    context = controller.GetMyContextFromRoot(simulator.get_context())
+    e = controller.GetOutputPort("tracking_error").Eval(context)
+    return float(np.max(np.abs(e) / controller.design.Delta))
+
+
+def timing_validity(final_error_over_delta: float) -> tuple[bool, str]:
+    """(valid, reason): is a run that ended at this max |e_i|/Δ_i a timing?
+
+    A run past the barrier (≥ 1) or not finite was a diverged simulation
+    (DRAKE-NOTES, "Simulating near the barrier"): its wall time measures
+    the divergence, not the controller.
+    """
+    if not math.isfinite(final_error_over_delta):
+        return False, f"diverged: |e|/Δ = {final_error_over_delta} at the end"
+    if final_error_over_delta >= 1.0:
+        return False, (
+            f"diverged: |e|/Δ = {final_error_over_delta:.3g} ≥ 1 at the end "
+            "(past the barrier)"
+        )
+    return True, ""
+
+
+def bench_closed_loop(
+    scenarios: dict[str, PreparedScenario],
+    tables: dict[str, DesiredRegressorTable],
+    duration: float,
+    repetitions: int,
+) -> list[dict]:
+    """One row per arm and integrator: (a), (b), (c), (d) side by side."""
+    rows = []
+    for arm, prepared in scenarios.items():
+        source = prepared.scenario.arm_source()
+        loop = build_loop(
+            prepared, DESIGN, log_period=None, desired_regressor=tables[arm]
+        )
+        cases = {
+            "this": (loop.diagram, loop.plant),
+            "drake_idc": make_drake_idc_loop(source, prepared.trajectory),
+            "plant_only": make_plant_only(source),
+            "python_floor": make_python_floor_loop(
+                source, prepared.trajectory, prepared.q0
+            ),
+        }
+        for integrator_name, integrator in INTEGRATORS.items():
+            runs = {case: [] for case in cases}
+            # Cases alternate within each repetition: machine load drifts and
+            # should weigh on all of them alike.
+            for _ in range(repetitions):
+                if runs["this"] and runs["this"][0]["wall_s"] > LONG_RUN_S:
+                    break
+                for case, (diagram, plant) in cases.items():
+                    stats, simulator = simulate_once(
+                        diagram, plant, prepared.q0, prepared.v0, duration, integrator
+                    )
+                    runs[case].append(stats)
+                    if case == "this":
+                        error_ratio = error_over_delta(loop, simulator)
+            row = {
+                "arm": arm,
+                "integrator": integrator_name,
+                "scenario": prepared.scenario.name,
+                "duration_s": duration,
+                "repetitions": len(runs["this"]),
+            }
+            row.update(_compare(runs, duration))
+            valid, reason = timing_validity(error_ratio)
+            row.update(
+                final_error_over_delta=error_ratio, valid=valid, invalid_reason=reason
+            )
+            rows.append(row)
+    return rows
+
+
+def _compare(runs: dict[str, list[dict]], duration: float) -> dict:
+    """Wall times (median), steps and evaluations (last run), and ratios."""
+    wall = {c: statistics.median(s["wall_s"] for s in runs[c]) for c in runs}
+    row = {
+        "wall_s_this": wall["this"],
+        "wall_s_drake_idc": wall["drake_idc"],
+        "wall_s_plant_only": wall["plant_only"],
+        "wall_s_python_floor": wall["python_floor"],
+        "ratio_to_drake_idc": wall["this"] / wall["drake_idc"],
+        "ratio_to_plant_only": wall["this"] / wall["plant_only"],
+        "ratio_to_python_floor": wall["this"] / wall["python_floor"],
+        "python_floor_ratio_to_drake_idc": wall["python_floor"] / wall["drake_idc"],
+        "realtime_factor": duration / wall["this"],
+        "realtime_factor_drake_idc": duration / wall["drake_idc"],
+    }
+    for case in runs:
+        row[f"steps_{case}"] = runs[case][-1]["steps"]
+        evaluations = runs[case][-1]["derivative_evaluations"]
+        row[f"derivative_evaluations_{case}"] = evaluations
+        row[f"us_per_derivative_{case}"] = wall[case] / evaluations * 1e6
+    # How stiff the closed loop is against Drake's loop on the same path.
+    row["steps_ratio_to_drake_idc"] = row["steps_this"] / row["steps_drake_idc"]
+    # (a)/(b) = (evaluations a / evaluations b) × (cost a / cost b).
+    row["evaluations_ratio_to_drake_idc"] = (
+        row["derivative_evaluations_this"] / row["derivative_evaluations_drake_idc"]
+    )
+    row["cost_per_evaluation_ratio_to_drake_idc"] = (
+        row["us_per_derivative_this"] / row["us_per_derivative_drake_idc"]
+    )
+    # The floor's steps may differ under error control (it does not track):
+    # per evaluation is the comparison that holds whatever the steps.
+    row["cost_per_evaluation_ratio_to_python_floor"] = (
+        row["us_per_derivative_this"] / row["us_per_derivative_python_floor"]
+    )
+    row["us_per_derivative_above_python_floor"] = (
+        row["us_per_derivative_this"] - row["us_per_derivative_python_floor"]
+    )
+    return row

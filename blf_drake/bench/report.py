@@ -1,0 +1,220 @@
+"""The bench's text report: the JSON report's tables as fixed-width text."""
+
+from __future__ import annotations
+
+from blf_drake.bench.costs import TABLE_SECONDS, growth_exponent
+
+
+def _cell(row: dict, key: str, fmt: str) -> str:
+    value = row[key]
+    if isinstance(value, bool):
+        return "yes" if value else "NO"
+    return format(value, fmt)
+
+
+def _format(
+    rows: list[dict],
+    columns: list[tuple[str, str, str]],
+    timings: frozenset[str] = frozenset(),
+) -> str:
+    """A fixed-width table of (key, header, format) columns.
+
+    In a row that is not a valid timing (``valid`` false) the columns
+    named in ``timings`` print "invalid" instead of a number.
+    """
+    cells = [[header for _, header, _ in columns]]
+    for row in rows:
+        invalid = not row.get("valid", True)
+        cells.append(
+            [
+                "invalid" if invalid and key in timings else _cell(row, key, fmt)
+                for key, _, fmt in columns
+            ]
+        )
+    widths = [max(len(row[i]) for row in cells) for i in range(len(columns))]
+    lines = [
+        "  ".join(c.rjust(w) for c, w in zip(row, widths, strict=True)) for row in cells
+    ]
+    return "\n".join(lines)
+
+
+CLOSED_LOOP_COLUMNS = [
+    ("arm", "arm", "s"),
+    ("integrator", "integrator", "s"),
+    ("valid", "valid", ""),
+    ("wall_s_this", "(a) s", ".3f"),
+    ("wall_s_drake_idc", "(b) s", ".3f"),
+    ("wall_s_plant_only", "(c) s", ".3f"),
+    ("ratio_to_drake_idc", "(a)/(b)", ".2f"),
+    ("ratio_to_plant_only", "(a)/(c)", ".2f"),
+    ("ratio_to_python_floor", "(a)/(d)", ".2f"),
+    ("python_floor_ratio_to_drake_idc", "(d)/(b)", ".2f"),
+    ("steps_this", "steps a", "d"),
+    ("steps_drake_idc", "steps b", "d"),
+    ("steps_plant_only", "steps c", "d"),
+    ("steps_ratio_to_drake_idc", "steps a/b", ".2f"),
+    ("derivative_evaluations_this", "derivs a", "d"),
+    ("derivative_evaluations_drake_idc", "derivs b", "d"),
+    ("us_per_derivative_this", "µs/deriv a", ".1f"),
+    ("us_per_derivative_drake_idc", "µs/deriv b", ".1f"),
+    ("us_per_derivative_python_floor", "µs/deriv d", ".1f"),
+    ("evaluations_ratio_to_drake_idc", "derivs a/b", ".2f"),
+    ("cost_per_evaluation_ratio_to_drake_idc", "µs a/b", ".2f"),
+    ("realtime_factor", "RT (a)", ".2f"),
+    ("final_error_over_delta", "|e|/Δ end", ".3f"),
+]
+#: What run (a)'s wall time gives: not printed when (a) diverged.
+CLOSED_LOOP_TIMINGS = frozenset(
+    {
+        "wall_s_this",
+        "ratio_to_drake_idc",
+        "ratio_to_plant_only",
+        "ratio_to_python_floor",
+        "us_per_derivative_this",
+        "cost_per_evaluation_ratio_to_drake_idc",
+        "realtime_factor",
+    }
+)
+
+
+def _closed_loop_notes(rows: list[dict]) -> list[str]:
+    notes = ["(a)/(b) = derivs a/b × µs a/b."]
+    notes += [
+        f"{row['arm']}, {row['integrator']}: not a valid timing, run (a) "
+        f"{row['invalid_reason']}."
+        for row in rows
+        if not row["valid"]
+    ]
+    return notes
+
+
+#: How each target reads in the text report.
+_TARGET_TEXT = {
+    "steps_ratio_to_drake_idc": "steps a/b = {value:.2f} (≤ {limit:g})",
+    "stable": "stable, |e|/Δ end = {value:.3f} (< 1)",
+    "ratio_to_drake_idc": "(a)/(b) = {value:.2f} (≤ {limit:g})",
+    "online_regressor": "online regressor {value:.2f} x inverse dynamics (≤ {limit:g})",
+    "analysis_ratio_to_state_only": (
+        "run with its analysis {value:.2f} x state only (≤ {limit:g})"
+    ),
+    "sweep_speedup": "sweep {value:.2f} x the runs per second of 1 (≥ {limit:g})",
+}
+
+
+def _target_lines(targets: list[dict]) -> list[str]:
+    lines = []
+    for t in targets:
+        what = _TARGET_TEXT[t["target"]].format(value=t["value"], limit=t["limit"])
+        state = "reached" if t["reached"] else "NOT reached"
+        where = ", ".join(x for x in (t["arm"], t["integrator"]) if x)
+        lines.append(f"  {where}: {what}: {state}")
+    return lines
+
+
+def format_report(report: dict) -> str:
+    parts = [
+        "closed loop (wall s; (a) this controller with the Yd table, "
+        "(b) Drake InverseDynamicsController, (c) plant alone, (d) Python floor)",
+        _format(report["closed_loop"], CLOSED_LOOP_COLUMNS, CLOSED_LOOP_TIMINGS),
+        *_closed_loop_notes(report["closed_loop"]),
+        "",
+        "targets",
+        *_target_lines(report["targets"]),
+        "",
+        "regressor (µs per sample, ratio to one inverse dynamics)",
+        _format(
+            report["regressor"],
+            [
+                ("arm", "arm", "s"),
+                ("variant", "variant", "s"),
+                ("p", "p", "d"),
+                ("us_per_sample", "µs", ".2f"),
+                ("ratio_to_inverse_dynamics", "ratio", ".2f"),
+            ],
+        ),
+        "",
+        f"Yd table ({TABLE_SECONDS:g} s at 1 ms)",
+        _format(
+            report["yd_table"],
+            [
+                ("arm", "arm", "s"),
+                ("regressor", "regressor", "s"),
+                ("samples", "samples", "d"),
+                ("seconds", "build s", ".3f"),
+                ("megabytes", "MB", ".1f"),
+            ],
+        ),
+    ]
+    parts += [
+        "",
+        "analysis (wall s; a run with every analysis output against the same "
+        "simulation logging only the state and θ̂)",
+        _format(
+            report["analysis"],
+            [
+                ("arm", "arm", "s"),
+                ("samples", "samples", "d"),
+                ("wall_s_state_only", "state only", ".3f"),
+                ("wall_s_simulate", "simulate", ".3f"),
+                ("wall_s_lyapunov_batched", "e,r,Ke,V,V̇", ".3f"),
+                ("wall_s_report", "report", ".3f"),
+                ("ratio_to_state_only", "ratio", ".2f"),
+                ("ports_ratio_to_state_only", "ports logged", ".2f"),
+            ],
+        ),
+    ]
+    if report.get("sweep_scaling"):
+        first = report["sweep_scaling"][0]
+        parts += [
+            "",
+            f"sweep (python -m blf_drake sweep {first['scenario']} --runs "
+            f"{first['runs']} --designs {' '.join(first['designs'])} --duration "
+            f"{first['duration_s']:g}; wall s, start-up included)",
+            _format(
+                report["sweep_scaling"],
+                [
+                    ("workers", "workers", "d"),
+                    ("runs", "runs", "d"),
+                    ("wall_s", "wall s", ".2f"),
+                    ("runs_per_second", "runs/s", ".3f"),
+                    ("speedup", "speedup", ".2f"),
+                    ("same_records", "same records", "s"),
+                ],
+            ),
+        ]
+    if "scaling" in report:
+        parts += ["", *_scaling_lines(report["scaling"])]
+    return "\n".join(parts)
+
+
+def _scaling_lines(rows: list[dict]) -> list[str]:
+    keys = (
+        "controller_eval_us",
+        "table_lookup_us",
+        "online_base_us",
+        "autodiff_base_us",
+        "batched_base_us",
+        "inverse_dynamics_us",
+    )
+    return [
+        "scaling (random revolute arms; µs per evaluation)",
+        _format(
+            rows,
+            [
+                ("n", "n", "d"),
+                ("p", "p", "d"),
+                ("controller_eval_us", "controller", ".1f"),
+                ("table_lookup_us", "table", ".2f"),
+                ("online_base_us", "online", ".1f"),
+                ("autodiff_base_us", "autodiff", ".1f"),
+                ("batched_base_us", "batched", ".2f"),
+                ("inverse_dynamics_us", "inv. dyn.", ".2f"),
+                ("controller_over_inverse_dynamics", "ctrl/ID", ".2f"),
+            ],
+        ),
+        "growth, cost ∝ n^c fitted over n: "
+        + ", ".join(
+            f"{key.removesuffix('_us')} c = {growth_exponent(rows, key):.2f}"
+            for key in keys
+        ),
+    ]

@@ -1,0 +1,52 @@
+"""``python -m blf_drake``: the subcommands dispatched, bad input turned into
+one line and exit status 2.
+
+``run`` (:mod:`.run_command`), ``max-period`` (:mod:`.period_command`),
+``sweep`` (:mod:`.sweep_command`) and ``design`` (:mod:`.design_command`).
+The exit status is a contract (:data:`EXIT_STATUS`): 0 when every barrier
+design ended ``ok``, 1 when one did not (or a simulation failed), 2 for bad
+input, which prints one line to stderr before anything is simulated; output
+paths are checked then too (:mod:`.output_paths`).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from blf_drake.cli.arguments import EXIT_BAD_INPUT, EXIT_STATUS, PROG, parse_arguments
+from blf_drake.cli.design_command import design_command
+from blf_drake.cli.output_paths import check_output_path, check_outputs
+from blf_drake.cli.period_command import max_period
+from blf_drake.cli.run_command import exit_status, run
+from blf_drake.cli.sweep_command import record_status, sweep
+from blf_drake.outputs.tables import format_table
+from blf_drake.scenario import ScenarioError
+
+__all__ = [
+    "EXIT_STATUS",
+    "check_output_path",
+    "exit_status",
+    "format_table",
+    "main",
+    "record_status",
+]
+
+
+def main(argv=None) -> int:
+    """Runs the command line; returns the exit status (see :data:`EXIT_STATUS`)."""
+    args = parse_arguments(argv)
+    try:
+        check_outputs(args)
+        if args.command == "max-period":
+            return max_period(args)
+        if args.command == "sweep":
+            return sweep(args)
+        if args.command == "design":
+            return design_command(args)
+        return run(args)
+    except ScenarioError as error:
+        print(f"{PROG}: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as error:  # an output that became unwritable during the run
+        print(f"{PROG}: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT

@@ -1,0 +1,21 @@
+"""The arm and the motion asked of it: what the controller is given.
+
+- :mod:`.arms`: a model file or Drake model directives (with a package map)
+  loaded into a MultibodyPlant, and checked;
+- :mod:`.dynamics`: M(q), C(q, v), g(q) and inverse dynamics from the plant;
+- regressors Y(q, v, vd) θ of eq. (9): the paper's closed form for the
+  two-link arm (:mod:`.paper_regressor`), the exact one for any arm
+  (:mod:`.regressor`, with :mod:`.newton_euler` online and
+  :mod:`.batched_regressor` for many states), base parameters
+  (:mod:`.base_parameters`), the Yd table along a trajectory
+  (:mod:`.desired_regressor`);
+- :mod:`.batched_dynamics`: inverse dynamics at many states at once;
+- :mod:`.limits`: the model's joint position, velocity and effort limits;
+- :mod:`.true_arm`: how the simulated arm differs from the nominal one;
+- :mod:`.parameter_labels`: what each entry of θ is, in words and units;
+- :mod:`.trajectories`: desired trajectories qd(t) (a sine ramp, any Drake
+  Trajectory, cubic knots).
+
+Uses: :mod:`blf_drake.law`, Drake's multibody and trajectories. No systems,
+no simulation.
+"""

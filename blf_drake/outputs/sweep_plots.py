@@ -1,0 +1,177 @@
+"""Figures of a sweep: what the runs show, beyond the table's worst cases.
+
+Per design, over the runs that have a report: the empirical distribution
+(ECDF) of a run's worst max_i |e_i|/Δ_i with the bound marked at 1
+(:func:`plot_ecdf`), the same split by whether the theorem's conditions held
+on the run (:func:`plot_ecdf_by_conditions`), and that ratio against the
+mean of the run's drawn true-parameter scales
+(:func:`plot_ratio_against_scale`). Built without pyplot, as
+:mod:`blf_drake.outputs.plots` builds its figures.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+from matplotlib.figure import Figure
+
+from blf_drake.outputs.plot_layout import DPI, design_color
+from blf_drake.sweep.summary import mean_scale, worst_ratio
+
+RATIO_LABEL = "run's worst max |e_i|/Δ_i"
+#: How the figures draw runs by the theorem's conditions (the report's
+#: ``theorem_conditions_hold``): label, colour, marker.
+CONDITIONS = {
+    True: ("conditions held", "tab:green", "o"),
+    False: ("conditions did not hold", "tab:orange", "x"),
+    None: ("no theorem (a baseline)", "0.4", "."),
+}
+
+
+def _reported(records: Sequence[dict], design: str) -> list[dict]:
+    return [r for r in records if r["design"] == design and "report" in r]
+
+
+def _past_bound(ratios: Sequence[float]) -> str:
+    return f"{sum(x >= 1.0 for x in ratios)} of {len(ratios)} runs at 1 or past"
+
+
+def _mark_bound(ax) -> None:
+    ax.axvline(1.0, color="k", ls="--", lw=1.0, label="bound |e_i| = Δ_i")
+    ax.grid(alpha=0.3)
+
+
+def _legend_below(ax) -> None:
+    """The axes' legend under it, where it hides no run."""
+    ax.legend(
+        fontsize="x-small",
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.14),
+        frameon=False,
+    )
+
+
+def _design_axes(fig: Figure, count: int) -> list:
+    ncols = min(count, 3)
+    grid = fig.subplots(math.ceil(count / ncols), ncols, squeeze=False).ravel()
+    for ax in grid[count:]:
+        ax.set_visible(False)
+    return list(grid[:count])
+
+
+def plot_ecdf(records: Sequence[dict], designs: Sequence[str], title: str) -> Figure:
+    """One ECDF per design of the runs' worst max |e_i|/Δ_i, the bound at 1."""
+    fig = Figure(figsize=(7.5, 4.5), layout="constrained")
+    ax = fig.subplots()
+    for index, design in enumerate(designs):
+        ratios = [worst_ratio(r["report"]) for r in _reported(records, design)]
+        if ratios:
+            ax.ecdf(
+                ratios,
+                color=design_color(design, index),
+                label=f"{design} ({_past_bound(ratios)})",
+            )
+    _mark_bound(ax)
+    ax.set_xlabel(RATIO_LABEL)
+    ax.set_ylabel("fraction of runs at or below")
+    ax.legend(fontsize="small", loc="upper left")
+    fig.suptitle(f"{title}: distribution over the runs")
+    return fig
+
+
+def plot_ecdf_by_conditions(
+    records: Sequence[dict], designs: Sequence[str], title: str
+) -> Figure | None:
+    """Per design with the theorem, the ECDF of the runs whose conditions held
+    and of those whose conditions did not (None: no such design)."""
+    checked = [
+        d
+        for d in designs
+        if any(
+            r["report"].get("theorem_conditions_hold") is not None
+            for r in _reported(records, d)
+        )
+    ]
+    if not checked:
+        return None
+    fig = Figure(figsize=(4.2 * min(len(checked), 3), 4.8), layout="constrained")
+    for ax, design in zip(_design_axes(fig, len(checked)), checked, strict=True):
+        runs = _reported(records, design)
+        for held in (True, False):
+            ratios = [
+                worst_ratio(r["report"])
+                for r in runs
+                if r["report"].get("theorem_conditions_hold") is held
+            ]
+            label, color, _ = CONDITIONS[held]
+            if ratios:
+                ax.ecdf(
+                    ratios,
+                    color=color,
+                    label=f"{label}: {_past_bound(ratios)}",
+                )
+        _mark_bound(ax)
+        ax.set_title(design)
+        ax.set_xlabel(RATIO_LABEL)
+        ax.set_ylabel("fraction of runs at or below")
+        _legend_below(ax)
+    fig.suptitle(f"{title}: by whether the theorem's conditions held on the run")
+    return fig
+
+
+def plot_ratio_against_scale(
+    records: Sequence[dict], designs: Sequence[str], title: str
+) -> Figure | None:
+    """Per design, each run's worst max |e_i|/Δ_i against the mean of its
+    drawn true-parameter scales, marked by its conditions (None: no run drew
+    a true arm)."""
+    if not any(mean_scale(r) is not None for r in records):
+        return None
+    fig = Figure(figsize=(4.2 * min(len(designs), 3), 4.8), layout="constrained")
+    for ax, design in zip(_design_axes(fig, len(designs)), designs, strict=True):
+        runs = [r for r in _reported(records, design) if mean_scale(r) is not None]
+        for held, (label, color, marker) in CONDITIONS.items():
+            mine = [
+                r for r in runs if r["report"].get("theorem_conditions_hold") is held
+            ]
+            if mine:
+                ax.scatter(
+                    [mean_scale(r) for r in mine],
+                    [worst_ratio(r["report"]) for r in mine],
+                    color=color,
+                    marker=marker,
+                    s=14,
+                    label=f"{label} ({len(mine)})",
+                )
+        ax.axhline(1.0, color="k", ls="--", lw=1.0, label="bound |e_i| = Δ_i")
+        ax.grid(alpha=0.3)
+        ax.set_title(design)
+        ax.set_xlabel("mean of the drawn true-parameter scales")
+        ax.set_ylabel(RATIO_LABEL)
+        _legend_below(ax)
+    fig.suptitle(f"{title}: against the true arm drawn (1 = the nominal model)")
+    return fig
+
+
+def write_sweep_figures(
+    records: Sequence[dict], designs: Sequence[str], folder: Path | str, title: str
+) -> list[Path]:
+    """Writes the sweep's figures as PNG in ``folder``; returns their paths
+    (``sweep_ecdf``, and where they apply ``sweep_ecdf_conditions`` and
+    ``sweep_ratio_scale``)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    figures = {
+        "sweep_ecdf": plot_ecdf(records, designs, title),
+        "sweep_ecdf_conditions": plot_ecdf_by_conditions(records, designs, title),
+        "sweep_ratio_scale": plot_ratio_against_scale(records, designs, title),
+    }
+    paths = []
+    for stem, fig in figures.items():
+        if fig is not None:
+            path = folder / f"{stem}.png"
+            fig.savefig(path, dpi=DPI)
+            paths.append(path)
+    return paths
