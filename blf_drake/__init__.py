@@ -21,6 +21,10 @@ Three ways in:
        result = run_design(prepared, "tan")  # a SimulationResult
        print(report_design(prepared, result)["max_abs_e_over_delta"])
 
+   With an ``uncertainty:`` section, ``certify_scenario(prepared)`` gives
+   each design's bound on |e_i| before any run (``python -m blf_drake
+   certify``).
+
 3. Your own diagram::
 
        from blf_drake import ControlGains, MakeClosedLoop, Simulate, SineRamp
@@ -56,7 +60,10 @@ _HOMES = {
     "prepare": "blf_drake.scenario",
     "build_loop": "blf_drake.scenario",
     "run_design": "blf_drake.scenario",
+    "MakeSimulator": "blf_drake.scenario",
+    "ScenarioSimulator": "blf_drake.scenario",
     "report_design": "blf_drake.scenario",
+    "certify_scenario": "blf_drake.scenario.uncertainty",
     "DesignConfig": "blf_drake.scenario",
     "PreparedScenario": "blf_drake.scenario",
     "Scenario": "blf_drake.scenario",
@@ -73,6 +80,9 @@ _HOMES = {
     "JointTorqueRegressor": "blf_drake.model.regressor",
     "TwoLinkPaperRegressor": "blf_drake.model.paper_regressor",
     "Simulate": "blf_drake.systems.simulation",
+    "LoopSimulator": "blf_drake.systems.simulation",
+    "BarrierMonitor": "blf_drake.systems.barrier_monitor",
+    "SetTrueParameters": "blf_drake.systems.simulation",
     "SimulationResult": "blf_drake.systems.simulation",
     "SineRamp": "blf_drake.model.trajectories",
     # outputs

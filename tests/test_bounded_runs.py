@@ -24,7 +24,7 @@ from blf_drake.scenario import (
 )
 from blf_drake.scenario.budgets import ACCURACY_PER_DELTA, TABLE_PERIOD, log_values
 from blf_drake.scenario.schema import DEFAULT_MAX_LOG_MEGABYTES, SimulatorSettingsConfig
-from blf_drake.systems import integrators, simulation
+from blf_drake.systems import barrier_monitor, integrators
 from blf_drake.systems.diagram import MakeRegressor
 
 PAPER = find_scenario("paper").read_text()
@@ -229,8 +229,8 @@ class FakeTerminal(io.StringIO):
 
 
 def test_progress_on_a_terminal(monkeypatch):
-    monkeypatch.setattr(simulation, "PROGRESS_AFTER_S", 0.0)
-    monkeypatch.setattr(simulation, "PROGRESS_EVERY_S", 0.0)
+    monkeypatch.setattr(barrier_monitor, "PROGRESS_AFTER_S", 0.0)
+    monkeypatch.setattr(barrier_monitor, "PROGRESS_EVERY_S", 0.0)
     terminal = FakeTerminal()
     monkeypatch.setattr(sys, "stderr", terminal)
     prepared = prepare(parse_scenario(scenario(duration=0.05)))
@@ -245,7 +245,7 @@ def test_progress_on_a_terminal(monkeypatch):
 
 
 def test_progress_is_throttled_and_off_when_not_a_terminal(monkeypatch, capsys):
-    monkeypatch.setattr(simulation, "PROGRESS_AFTER_S", 0.0)
+    monkeypatch.setattr(barrier_monitor, "PROGRESS_AFTER_S", 0.0)
     prepared = prepare(parse_scenario(scenario(duration=0.05)))
     run_design(prepared, "tan")
     assert capsys.readouterr().err == ""  # pytest's stderr is no terminal

@@ -45,7 +45,7 @@ CONTRACT_KEYS = {
     "message",
 }
 # Keys added since, a compatible extension of the contract.
-ADDED_KEYS = {"rms_e", "peak_tau_over_effort_limit"}
+ADDED_KEYS = {"rms_e", "peak_tau_over_effort_limit", "a_priori_e_bound"}
 THEOREM_KEYS = {
     "chi_bound_holds",
     "worst_chi_ratio",
@@ -393,7 +393,7 @@ def test_a_seven_joint_table_fits_100_columns(capsys):
     reports["const"].update(
         status="constraint_violated", peak_tau_over_effort_limit=[1.25] * 7
     )
-    reports["log"]["premises"]["continuous_time_control"]["holds"] = False
+    reports["tan"]["premises"]["continuous_time_control"]["holds"] = False
     table = format_table(reports, prepared)
     assert "1.25! j1" in table and "no: sampled" in table
     for line in table.splitlines():

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from certified import assert_premises
 
 from blf_drake.analysis.metrics import PREMISES, design_report
 from blf_drake.scenario import (
@@ -114,14 +115,12 @@ def test_report_agrees_with_the_run(paper, design):
 @pytest.mark.parametrize("design", DESIGNS)
 def test_every_premise_holds_on_the_paper_run(paper, design):
     """Over the 20 s: χ bounded, β > 0, no fault, V and V̇ consistent, the arm
-    in the closed form's class; and the promise kept (for const: V only)."""
+    in the closed form's class, the certificate short of the cap where it is;
+    and the promise kept (for const: V only)."""
     prepared, results = paper
     report = report_design(prepared, results[design])
     assert list(report["premises"]) == list(PREMISES)
-    assert all(p["holds"] is True for p in report["premises"].values()), report[
-        "premises"
-    ]
-    assert report["theorem_conditions_hold"]
+    assert_premises(report, prepared, design)
     assert report["guarantee_observed"], report["guarantee_detail"]
     assert report["barrier_domain_samples"] == 0
 

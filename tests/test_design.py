@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from certified import assert_premises
 
 from blf_drake.cli.arguments import add_design_arguments
 from blf_drake.cli.design_command import design_command
@@ -275,7 +276,7 @@ def test_designed_runs_keep_the_bound_with_the_theorem(designed, name):
     prepared = prepare(load_scenario(str(designed["yaml"])))
     report = report_design(prepared, run_design(prepared, name, 1.0))
     assert report["status"] == "ok" and not report["violated"]
-    assert report["theorem_conditions_hold"]
+    assert_premises(report, prepared, name)
     assert report["max_Vdot"] < 0.0
 
 

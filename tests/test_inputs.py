@@ -296,14 +296,27 @@ def leaf_fields(schema, path=""):
     for field in dataclasses.fields(schema):
         kind, where = hints[field.name], path + field.name
         yield where, (field.name,), kind
-        if dataclasses.is_dataclass(kind):
-            for sub, names, sub_kind in leaf_fields(kind, where + "."):
+        inner = optional_section(kind) or kind
+        if dataclasses.is_dataclass(inner):
+            for sub, names, sub_kind in leaf_fields(inner, where + "."):
                 yield sub, (field.name, *names), sub_kind
+
+
+def optional_section(kind):
+    """T of an optional section ``T | None`` (None: not one)."""
+    args = typing.get_args(kind)
+    if typing.get_origin(kind) is types.UnionType and type(None) in args:
+        (inner,) = [a for a in args if a is not type(None)]
+        return inner
+    return None
 
 
 def set_field(scenario, names, value):
     obj = scenario
     for name in names[:-1]:
+        if getattr(obj, name) is None:  # an optional section, given empty
+            hints = typing.get_type_hints(type(obj))
+            setattr(obj, name, optional_section(hints[name])())
         obj = getattr(obj, name)
     setattr(obj, names[-1], value)
 
@@ -327,10 +340,20 @@ FIELDS = [
 ]
 
 
+# None is a value of its own for an optional section (no section).
+WRONG_FIELDS = [
+    (where, names, kind, wrong)
+    for wrong in ("of another type", None)
+    for where, names, kind in FIELDS
+    if not (wrong is None and optional_section(kind))
+]
+
+
 @pytest.mark.parametrize(
-    "where, names, kind", FIELDS, ids=[where for where, _, _ in FIELDS]
+    "where, names, kind, wrong",
+    WRONG_FIELDS,
+    ids=[f"{w}-{where}" for where, _, _, w in WRONG_FIELDS],
 )
-@pytest.mark.parametrize("wrong", ["of another type", None])
 def test_every_field_of_a_wrong_type_is_named(where, names, kind, wrong):
     """A Scenario changed in Python: never a TypeError or AttributeError."""
     scenario = load_scenario("paper")

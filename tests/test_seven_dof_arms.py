@@ -8,8 +8,10 @@ gravity load to push `const` out of its bound (iiwa14: joint 2, at about
 
 import numpy as np
 import pytest
+from certified import assert_premises
 
 from blf_drake.scenario import load_scenario, prepare, report_design, run_design
+from blf_drake.testing import assert_lyapunov_decreasing, assert_within_bounds
 
 HORIZON = 2.0
 #: The joint (0-based) whose gravity load takes `const` out of its bound.
@@ -57,17 +59,18 @@ def test_barrier_designs_keep_every_joint_inside(arm, design):
     _, prepared, results, reports = arm
     result = results[design]
     assert result.status == "ok", result.message
+    assert_within_bounds(result)
     e = result.qd - result.q
-    assert np.all(np.abs(e) < result.Delta)
     bound = prepared.designs[design].certified_bound(result.V_initial)
     assert np.all(np.max(np.abs(e), axis=0) <= bound)
-    assert reports[design]["theorem_conditions_hold"]
+    assert_premises(reports[design], prepared, design)
 
 
 @pytest.mark.parametrize("design", ["log", "tan", "const"])
 def test_lyapunov_rate_is_negative_with_rho_auto(arm, design):
     _, _, results, reports = arm
     assert np.max(results[design].Vdot) < 0.0
+    assert_lyapunov_decreasing(results[design])
     report = reports[design]
     assert report["chi_bound_holds"], report["worst_chi_ratio"]
     assert report["vdot_bound_holds"]

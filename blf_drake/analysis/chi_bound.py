@@ -157,3 +157,65 @@ def chi_ratio(
             norm_chi / bound if bound > 0 else (0.0 if norm_chi == 0 else np.inf)
         )
     return ratios
+
+
+@dataclasses.dataclass(frozen=True)
+class RhoOverSet:
+    """ρ1, ρ2 of eq. (17) checked over arms of a set and the region a
+    certificate allows: ``holds`` where ``worst_ratio`` ≤ 1."""
+
+    holds: bool
+    worst_ratio: float
+    arms: int
+    states: int
+    r_max: float
+    least_mass_eigenvalue: float
+
+
+def check_rho_over(
+    plant: MultibodyPlant,
+    arms: Sequence[Context],
+    trajectory: DesiredTrajectory,
+    gains: ControlGains,
+    e_bound: np.ndarray,
+    V0_bound: float,
+    duration: float,
+    *,
+    states: int = 400,
+    seed: int = 0,
+) -> RhoOverSet:
+    """max ‖χ‖ / (ρ1‖e‖ + ρ2‖r‖) over ``states`` samples per arm of ``arms``
+    (contexts of ``plant``) in the region V ≤ ``V0_bound`` allows: |e_i| ≤
+    ``e_bound``_i and ‖r‖ ≤ r_max = √(2 V̄ / λ), λ the least eigenvalue of
+    M(q) found over the arms and the samples (½ rᵀMr ≤ V). Sampled, not
+    proven: the estimate of :func:`estimate_rho` covers the nominal arm on
+    ‖r‖ ≤ ``rho_r_max`` only."""
+    rng = np.random.default_rng(seed)
+    n = plant.num_velocities()
+    least = np.inf
+    for context in arms:
+        for t in rng.uniform(0.0, duration, 20):
+            qd = trajectory.Eval(t)[0]
+            plant.SetPositions(context, qd - rng.uniform(-1.0, 1.0, n) * e_bound)
+            M = plant.CalcMassMatrix(context)
+            least = min(least, float(np.linalg.eigvalsh(M)[0]))
+    r_max = float(np.sqrt(2.0 * V0_bound / least))
+    dynamics = BatchedInverseDynamics(plant)
+    worst = 0.0
+    for context in arms:
+        dynamics.SetParameters(context)
+        e, r, chi = _sample_region(
+            dynamics, trajectory, e_bound, gains.alpha, r_max, duration, states, rng
+        )
+        a = np.linalg.norm(e, axis=1)
+        b = np.linalg.norm(r, axis=1)
+        bound = np.array(
+            [
+                rho(gains.rho1, x) * x + rho(gains.rho2, x) * y
+                for x, y in zip(a, b, strict=True)
+            ]
+        )
+        c = np.linalg.norm(chi, axis=1)
+        some = bound > 0
+        worst = max(worst, float(np.max(c[some] / bound[some], initial=0.0)))
+    return RhoOverSet(worst <= 1.0, worst, len(arms), states, r_max, least)

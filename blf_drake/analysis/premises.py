@@ -22,7 +22,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context
 
-from blf_drake.law.barriers import GainDesign
+from blf_drake.law.barriers import BARRIER_CAP_MARGIN, GainDesign
 from blf_drake.law.control_law import ControlGains
 from blf_drake.model.dynamics import inverse_dynamics
 from blf_drake.model.trajectories import DesiredTrajectory
@@ -50,6 +50,7 @@ PREMISES = (
     "continuous_time_control",
     "accurate_solution",
     "model_class",
+    "certificate_margin",
 )
 
 #: How a table names a failed premise (the report's names, shortened so
@@ -62,6 +63,7 @@ PREMISE_WORDS = {
     "continuous_time_control": "sampled",
     "accurate_solution": "solver",
     "model_class": "model",
+    "certificate_margin": "margin",
 }
 
 
@@ -118,6 +120,7 @@ def premises(
       the controller and the log holds one side of each jump only.
     - ``model_class``: :func:`model_class_residual` at most
       :data:`MODEL_CLASS_RTOL`.
+    - ``certificate_margin``: :func:`certificate_margin`.
     """
     t, N = result.t, len(result.t)
     faults = conditions.faults
@@ -225,7 +228,37 @@ def premises(
         "continuous_time_control": continuous,
         "accurate_solution": accurate,
         "model_class": model,
+        "certificate_margin": certificate_margin(result, design),
     }
+
+
+def certificate_margin(result: SimulationResult, design: GainDesign) -> dict:
+    """Whether the bound V(0) certifies stays short of the barrier gain's cap
+    (1 − :data:`~blf_drake.law.barriers.BARRIER_CAP_MARGIN`) Δ_i, where the
+    implemented law holds its gain: a bound at the cap claims nothing the law
+    can keep in floating point."""
+    bound = (
+        None if result.V_initial is None else design.certified_bound(result.V_initial)
+    )
+    if bound is None:
+        return _premise(True, "no bound on e certified (constant gain): none to keep")
+    ratio = np.asarray(bound) / design.Delta
+    at_cap = np.flatnonzero(ratio >= 1.0 - BARRIER_CAP_MARGIN)
+    if at_cap.size:
+        joints = ", ".join(str(i + 1) for i in at_cap)
+        return _premise(
+            False,
+            f"the bound V(0) = {result.V_initial:.4g} certifies reaches the gain's "
+            f"cap (1 − {BARRIER_CAP_MARGIN:g}) Δ_i on joint {joints} (up to "
+            f"{np.max(ratio):.7f} Δ_i), where the law holds its gain: a larger k, "
+            "θ̂(0) nearer θ or a larger Γ would leave a margin",
+        )
+    worst = int(np.argmax(ratio))
+    return _premise(
+        True,
+        f"the bound V(0) certifies leaves {1.0 - ratio[worst]:.3g} Δ_i on joint "
+        f"{worst + 1} (its least margin) before the gain's cap",
+    )
 
 
 def _premise(holds: bool | None, detail: str) -> dict:

@@ -28,7 +28,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from blf_drake.scenario import PreparedScenario, build_loop, report_design
 from blf_drake.scenario.run import design_loop, simulate_loop
-from blf_drake.systems.simulation import BarrierMonitor
+from blf_drake.systems.barrier_monitor import BarrierMonitor
 
 DESIGN = "tan"
 

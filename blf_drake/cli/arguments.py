@@ -208,6 +208,12 @@ def parse_arguments(argv) -> argparse.Namespace:
     )
     sweep.add_argument("--seed", type=int, default=0, help="seed of the draws")
     sweep.add_argument(
+        "--vertices",
+        action="store_true",
+        help="draw each range of the scenario's uncertainty: set at one of its "
+        "ends (the set's corners) instead of uniformly",
+    )
+    sweep.add_argument(
         "--duration",
         type=float,
         metavar="S",
@@ -234,6 +240,21 @@ def parse_arguments(argv) -> argparse.Namespace:
         **common,
     )
     add_design_arguments(design)
+    certify = commands.add_parser(
+        "certify",
+        help="bound |e_i| before any run, over the scenario's uncertainty: set",
+        description=_wrap(
+            "Bounds V(0) over every arm and initial state of the scenario's "
+            "uncertainty: section and prints, per barrier design, the bound on "
+            "|e_i| it certifies before any run, with what is proven and what "
+            "is sampled."
+        ),
+        **common,
+    )
+    certify.add_argument("scenario", help=scenario_help)
+    certify.add_argument(
+        "--json", type=Path, metavar="OUT.json", help="write the certificate here"
+    )
     return parser.parse_args(argv)
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import sys
 
 from blf_drake.cli.arguments import EXIT_BAD_INPUT, EXIT_STATUS, PROG, parse_arguments
+from blf_drake.cli.certify_command import certify_command
 from blf_drake.cli.design_command import design_command
 from blf_drake.cli.output_paths import check_output_path, check_outputs
 from blf_drake.cli.period_command import max_period
@@ -43,6 +44,8 @@ def main(argv=None) -> int:
             return sweep(args)
         if args.command == "design":
             return design_command(args)
+        if args.command == "certify":
+            return certify_command(args)
         return run(args)
     except ScenarioError as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)

@@ -38,6 +38,13 @@ def sweep(args: argparse.Namespace) -> int:
     elif args.workers > 1:
         pool = ProcessPool(args.workers)
     scenario, prepared = load_scenario_args(args)
+    if args.vertices:
+        if scenario.uncertainty is None:
+            raise ScenarioError(
+                f"--vertices: scenario {scenario.name} has no uncertainty: section "
+                "(the set whose corners to draw)"
+            )
+        scenario.sweep.vertices = True
 
     designs = args.designs or list(scenario.controller.designs)
     progress = _SweepProgress(args.runs * len(designs))

@@ -21,6 +21,7 @@ import numpy as np
 
 from blf_drake.design.assess import Assessment
 from blf_drake.design.gains import DESIGNS, DesignResult
+from blf_drake.scenario.uncertainty import certify_scenario
 
 #: The keys every design's JSON entry has (a contract).
 CONTRACT_KEYS = (
@@ -113,8 +114,41 @@ def result_json(result: DesignResult) -> dict:
                 "chosen": t.chosen,
             },
             "notes": result.notes,
+            "a_priori": a_priori_json(result),
         }
     )
+
+
+def a_priori_json(result: DesignResult) -> dict | None:
+    """Per designed barrier design, its certificate over the scenario's
+    ``uncertainty:`` set (:meth:`blf_drake.analysis.certificate.Certificate.json`);
+    None without that section."""
+    certificates = certify_scenario(result.prepared)
+    if certificates is None:
+        return None
+    return {n: certificates[n].json() for n in DESIGNS if n in certificates}
+
+
+def a_priori_lines(result: DesignResult) -> list[str]:
+    """The designed gains' a-priori bounds over the ``uncertainty:`` set."""
+    certificates = certify_scenario(result.prepared)
+    if certificates is None:
+        return []
+    Delta = result.prepared.Delta
+    lines = []
+    for name in DESIGNS:
+        c = certificates.get(name)
+        if c is None or c.e_bound is None:
+            continue
+        ratio = c.e_bound / Delta
+        worst = int(np.argmax(ratio))
+        lines.append(
+            f"a-priori over the uncertainty: set, {name} designed: V(0) <= "
+            f"{c.V0_bound:.4g} (parameter term {c.parts['parameter']:.4g}), "
+            f"|e_i|/Δ_i <= {ratio[worst]:.4f} (joint {worst + 1}); "
+            "python -m blf_drake certify says what is proven and what sampled"
+        )
+    return lines
 
 
 def write_json(result: DesignResult, path: Path) -> None:
@@ -220,4 +254,4 @@ def format_report(result: DesignResult) -> str:
         "arm); RK2 step and sample period from it",
     ]
     notes = [f"note: {note}" for note in result.notes]
-    return "\n".join([*intro, "", *lines, *notes])
+    return "\n".join([*intro, "", *lines, *a_priori_lines(result), *notes])

@@ -35,9 +35,12 @@ def _moved(path: str, source: Path, target: Path) -> str:
 
 
 def _section(value, default):
-    """A dataclass as YAML data, keys left at their default left out."""
+    """A dataclass as YAML data, keys left at their default left out (an
+    optional section, default None, against its own defaults)."""
     if not hasattr(value, "__dataclass_fields__"):
         return value
+    if default is None:
+        default = type(value)()
     return {
         key: _section(getattr(value, key), getattr(default, key))
         for key in yaml_fields(type(value))

@@ -65,6 +65,33 @@ def add_payload(
     )
 
 
+def payload_body(plant: MultibodyPlant, name: str = "") -> RigidBody:
+    """The moving body called ``name``; the last moving body for ``""``.
+    KeyError naming the moving bodies where none is called so."""
+    bodies = moving_bodies(plant)
+    if not name:
+        return bodies[-1]
+    for body in bodies:
+        if body.name() == name:
+            return body
+    raise KeyError(
+        f"no moving body '{name}' (the arm's: {', '.join(b.name() for b in bodies)})"
+    )
+
+
+def set_damping(
+    plant: MultibodyPlant, context: Context, damping: typing.Sequence[float]
+) -> None:
+    """Each joint of :func:`damped_joints` gets its damping from ``damping``."""
+    joints = damped_joints(plant)
+    if len(damping) != len(joints):
+        raise ValueError(
+            f"{len(damping)} dampings for the {len(joints)} joints with a velocity"
+        )
+    for joint, d in zip(joints, damping, strict=True):
+        joint.SetDampingVector(context, [d] * joint.num_velocities())
+
+
 def damped_joints(plant: MultibodyPlant) -> list:
     """The joints with a velocity (those with a damping), in index order."""
     return [
@@ -162,8 +189,10 @@ class TrueArm:
     """How the simulated arm differs from the nominal one; defaults: not at all.
 
     ``theta_scale``: see :func:`scale_true_parameters` (empty: nominal),
-    applied at t = 0. ``payload_mass`` [kg] at ``payload_position`` (in the
-    frame of the last moving body) from ``payload_time`` [s] on
+    applied at t = 0; then ``damping``, each joint's damping itself (one per
+    joint of :func:`damped_joints`; empty: as scaled). ``payload_mass`` [kg]
+    at ``payload_position`` (in the frame of the moving body named
+    ``payload_body``, default the last) from ``payload_time`` [s] on
     (:func:`add_payload`; mass 0: none), after the scaling.
     """
 
@@ -171,10 +200,12 @@ class TrueArm:
     payload_mass: float = 0.0
     payload_time: float = 0.0
     payload_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    damping: tuple[float, ...] = ()
+    payload_body: str = ""
 
     @property
     def nominal(self) -> bool:
-        return not self.theta_scale and self.payload_mass == 0.0
+        return not self.theta_scale and not self.damping and self.payload_mass == 0.0
 
     def changes(self) -> list[tuple[float, typing.Callable]]:
         """The ``plant_changes`` of :func:`blf_drake.systems.simulation.Simulate`."""
@@ -186,6 +217,8 @@ class TrueArm:
                     lambda plant, c: scale_true_parameters(plant, c, self.theta_scale),
                 )
             )
+        if self.damping:
+            changes.append((0.0, lambda plant, c: set_damping(plant, c, self.damping)))
         if self.payload_mass > 0.0:
             changes.append(
                 (
@@ -193,7 +226,7 @@ class TrueArm:
                     lambda plant, c: add_payload(
                         plant,
                         c,
-                        moving_bodies(plant)[-1],
+                        payload_body(plant, self.payload_body),
                         self.payload_mass,
                         np.array(self.payload_position),
                     ),

@@ -27,7 +27,13 @@ from blf_drake.scenario.loading import (
 from blf_drake.scenario.parts import nominal_model_scale
 from blf_drake.scenario.prepared import PreparedScenario
 from blf_drake.scenario.report import report_design
-from blf_drake.scenario.run import complete_analysis, run_design, simulate_design
+from blf_drake.scenario.run import (
+    MakeSimulator,
+    ScenarioSimulator,
+    complete_analysis,
+    run_design,
+    simulate_design,
+)
 from blf_drake.scenario.schema import (
     ControllerConfig,
     DesignConfig,
@@ -46,10 +52,12 @@ __all__ = [
     "DesignConfig",
     "FaultsConfig",
     "InitialStateConfig",
+    "MakeSimulator",
     "PayloadConfig",
     "PreparedScenario",
     "Scenario",
     "ScenarioError",
+    "ScenarioSimulator",
     "SimulatorSettingsConfig",
     "SweepConfig",
     "TrajectoryConfig",

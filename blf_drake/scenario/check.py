@@ -38,6 +38,7 @@ from blf_drake.scenario.schema import (
     SweepConfig,
 )
 from blf_drake.scenario.shape import check_types, yaml_fields
+from blf_drake.scenario.uncertainty import initial_states, uncertainty_box
 from blf_drake.scenario.values import checked, finite_number
 from blf_drake.systems.baselines import BASELINES
 from blf_drake.systems.diagram import MakeRegressor
@@ -173,6 +174,9 @@ def prepare(
     )
     if reused is not None:
         prepared.share_tables(reused)
+    if s.uncertainty is not None:  # its values, before anything runs
+        uncertainty_box(prepared, s.uncertainty)
+        initial_states(prepared, s.uncertainty)
     return prepared
 
 

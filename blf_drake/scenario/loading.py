@@ -74,6 +74,7 @@ def parse_scenario(text: str | bytes) -> Scenario:
         raise ScenarioError(f"scenario is not valid YAML: {first}") from None
     if not isinstance(raw, dict):
         raise ScenarioError(f"scenario must be a mapping of keys, not {raw!r}")
+    _per_body_uncertainty(raw)
     check_shape(Scenario, raw, "")
     # One frequency or offset for all joints may be written as a plain number.
     trajectory = raw.get("trajectory", {})
@@ -88,6 +89,19 @@ def parse_scenario(text: str | bytes) -> Scenario:
     except Exception as error:  # a type the shape check let through
         first = str(error).strip().splitlines()[0]
         raise ScenarioError(f"scenario: {first}") from None
+
+
+def _per_body_uncertainty(raw: dict) -> None:
+    """``uncertainty.bodies`` written as a mapping {body: fraction} is read
+    into ``uncertainty.body_fractions`` (one YAML key, two types)."""
+    section = raw.get("uncertainty")
+    if not isinstance(section, dict) or not isinstance(section.get("bodies"), dict):
+        return
+    if "body_fractions" in section:
+        raise ScenarioError(
+            "uncertainty: give 'bodies' as a mapping or 'body_fractions', not both"
+        )
+    section["body_fractions"] = section.pop("bodies")
 
 
 def _check_yaml(text: str) -> None:

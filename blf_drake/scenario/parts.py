@@ -12,7 +12,12 @@ from pydrake.multibody.plant import MultibodyPlant
 from blf_drake.law.control_law import ControlGains
 from blf_drake.model import limits
 from blf_drake.model.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
-from blf_drake.model.true_arm import TrueArm, true_theta_parts
+from blf_drake.model.true_arm import (
+    TrueArm,
+    damped_joints,
+    payload_body,
+    true_theta_parts,
+)
 from blf_drake.scenario.schema import (
     NOMINAL_FALLBACK_SCALE,
     TRAJECTORY_KINDS,
@@ -95,11 +100,29 @@ def prepare_true_arm(
             f"{duration:g}]"
         )
     position = vector("faults.payload.position", payload.position, 3, positive=False)
+    if payload.body:
+        try:
+            payload_body(plant, payload.body)
+        except KeyError as error:
+            raise ScenarioError(f"faults.payload.body: {error.args[0]}") from None
+    damping = f.true_damping
+    if damping:
+        joints = damped_joints(plant)
+        if len(damping) != len(joints):
+            raise ScenarioError(
+                f"faults.true_damping = {damping}: give one value per joint with a "
+                f"velocity ({len(joints)})"
+            )
+        for i, value in enumerate(damping):
+            if finite_number(f"faults.true_damping[{i}]", value) < 0:
+                raise ScenarioError(f"faults.true_damping[{i}] = {value}: must be >= 0")
     return TrueArm(
         theta_scale=tuple(float(x) for x in scale),
         payload_mass=mass,
         payload_time=time,
         payload_position=tuple(float(x) for x in position),
+        damping=tuple(float(x) for x in damping),
+        payload_body=payload.body,
     )
 
 

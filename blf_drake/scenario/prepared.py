@@ -53,6 +53,9 @@ class PreparedScenario:
 
     #: Yd tables already built, by the duration they cover.
     _tables: dict = dataclasses.field(default_factory=dict, repr=False)
+    #: The certificate over the ``uncertainty:`` set, once computed
+    #: (:func:`blf_drake.scenario.uncertainty.certify_scenario`).
+    _certificates: dict = dataclasses.field(default_factory=dict, repr=False)
 
     def true_segments(self, duration: float = math.inf) -> list:
         """[(t_k, context of ``plant``)]: the true parameters from each t_k on

@@ -9,6 +9,7 @@ from blf_drake.analysis.metrics import (
 from blf_drake.law.barriers import BARRIER_CAP_MARGIN
 from blf_drake.model import limits
 from blf_drake.scenario.prepared import PreparedScenario
+from blf_drake.scenario.uncertainty import certify_scenario
 from blf_drake.systems.diagram import MakeRegressor
 from blf_drake.systems.simulation import SimulationResult
 
@@ -94,12 +95,22 @@ def report_design(prepared: PreparedScenario, result: SimulationResult) -> dict:
     certificate) and ``premises`` None (the premises are the paper
     theorem's). Every report has ``peak_tau_over_effort_limit``: max |τ_i|
     over the model's effort limit of joint i (None where the model gives
-    none).
+    none), and ``a_priori_e_bound``: the bound on |e_i| certified before any
+    run over the scenario's ``uncertainty:`` set
+    (:mod:`blf_drake.analysis.certificate`; None without that section, for
+    const and for the baselines).
     """
     if result.design in prepared.baselines:
         report = _report_baseline(prepared, result)
     else:
         report = _report_gain_design(prepared, result)
+    certificates = certify_scenario(prepared)
+    certificate = (certificates or {}).get(result.design)
+    report["a_priori_e_bound"] = (
+        None
+        if certificate is None or certificate.e_bound is None
+        else certificate.e_bound.tolist()
+    )
     report["peak_tau_over_effort_limit"] = (
         [None] * len(report["max_abs_tau"])
         if prepared.plant is None
@@ -150,7 +161,9 @@ def _report_gain_design(prepared: PreparedScenario, result: SimulationResult) ->
     failed = [
         f"{name}: {p['detail']}"
         for name, p in check["premises"].items()
-        if p["holds"] is False
+        # A bound at the cap (the tables say so under them) leaves V̇ ≤ 0
+        # to the others: it is the bound that is lost, not the rate.
+        if p["holds"] is False and name != "certificate_margin"
     ]
     if failed:
         notes.append(

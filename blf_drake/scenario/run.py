@@ -15,7 +15,7 @@ from blf_drake.scenario.schema import ScenarioError
 from blf_drake.systems.controller import ConstrainedAdaptiveController
 from blf_drake.systems.diagram import ClosedLoop
 from blf_drake.systems.faults import replay_lyapunov
-from blf_drake.systems.simulation import Simulate, SimulationResult
+from blf_drake.systems.simulation import LoopSimulator, SimulationResult
 from blf_drake.systems.slotine_li import fill_slotine_li_analysis
 
 
@@ -97,19 +97,88 @@ def simulate_loop(
 ) -> SimulationResult:
     """Simulates a loop of :func:`design_loop` and completes its analysis
     (the second half of :func:`simulate_design`)."""
-    changes = prepared.true_arm.changes()
-    result = Simulate(
-        loop,
-        duration,
-        prepared.q0,
-        prepared.v0,
-        prepared.integrator,
-        plant_changes=changes,
+    simulator = ScenarioSimulator(prepared, loop, duration)
+    simulator.AdvanceTo(duration)
+    return simulator.result()
+
+
+class ScenarioSimulator:
+    """One design of a prepared scenario in Drake's Simulator, set up as
+    :func:`run_design` sets it up (the scenario's integrator settings, its
+    initial state, the true arm and its changes, the barrier monitor), for
+    you to advance: made by :func:`MakeSimulator`.
+
+    :meth:`AdvanceTo` as often as you like, up to ``duration``; then
+    :meth:`result` is the :class:`SimulationResult` ``run_design`` would
+    have returned: bit for bit when advanced to ``duration`` in one call
+    (the true arm's changes are stops of its own either way); each further
+    stop ends an integrator step there, as Drake's ``AdvanceTo`` does, so
+    the steps and the last digits differ. ``loop`` is the
+    closed loop (``loop.diagram``, ``loop.plant``, ``loop.controller``),
+    ``simulator`` Drake's Simulator (read its context; advance through this
+    object, which applies the true arm's changes and turns a barrier
+    crossing into a status).
+    """
+
+    def __init__(self, prepared: PreparedScenario, loop: ClosedLoop, duration: float):
+        self.prepared, self.loop, self.duration = prepared, loop, duration
+        self._changes = prepared.true_arm.changes()
+        self._run = LoopSimulator(
+            loop,
+            prepared.q0,
+            prepared.v0,
+            prepared.integrator,
+            plant_changes=self._changes,
+            duration=duration,
+        )
+        self.simulator = self._run.simulator
+        self._result: SimulationResult | None = None
+
+    def AdvanceTo(self, t: float) -> None:
+        """Advances to ``t`` ≤ ``duration`` (nothing once the run stopped)."""
+        if not t <= self.duration:
+            raise ValueError(
+                f"t = {t}: past the duration {self.duration:g} s this simulator "
+                "was made for (its Yd table covers no more); make one with "
+                "MakeSimulator(prepared, design, duration)"
+            )
+        self._result = None
+        self._run.AdvanceTo(t)
+
+    @property
+    def stopped(self) -> bool:
+        """Whether the run was stopped (a barrier crossed, a failure, the budget)."""
+        return self._run.stopped
+
+    def result(self) -> SimulationResult:
+        """The run so far, its analysis completed as ``run_design`` does."""
+        if self._result is None:
+            result = self._run.result()
+            note = _fixed_step_note(
+                self.prepared, result, self.duration, len(self._changes)
+            )
+            result.message = "; ".join(m for m in (result.message, note) if m)
+            complete_analysis(self.prepared, self.loop, result)
+            self._result = result
+        return self._result
+
+
+def MakeSimulator(
+    prepared: PreparedScenario,
+    design: str,
+    duration: float | None = None,
+    *,
+    meshcat: Meshcat | None = None,
+    log_ports: bool = False,
+) -> ScenarioSimulator:
+    """A :class:`ScenarioSimulator` of ``design``, for up to ``duration``
+    (default: the scenario's): your own ``AdvanceTo``, then ``result()``,
+    gives what :func:`run_design` gives. Refuses (ScenarioError) what
+    :func:`simulate_design` refuses."""
+    loop, duration = design_loop(
+        prepared, design, duration, meshcat=meshcat, log_ports=log_ports
     )
-    note = _fixed_step_note(prepared, result, duration, len(changes))
-    result.message = "; ".join(m for m in (result.message, note) if m)
-    complete_analysis(prepared, loop, result)
-    return result
+    return ScenarioSimulator(prepared, loop, duration)
 
 
 def analysis_logging(prepared: PreparedScenario, design: str, table) -> dict:

@@ -154,12 +154,14 @@ class SimulatorSettingsConfig:
 
 @dataclasses.dataclass
 class PayloadConfig:
-    """A point mass ``mass`` [kg] fixed to the last moving body at ``time``
-    [s], at ``position`` [m] in that body's frame (mass 0: no payload)."""
+    """A point mass ``mass`` [kg] fixed to ``body`` (a moving body's name;
+    default: the last moving body) at ``time`` [s], at ``position`` [m] in
+    that body's frame (mass 0: no payload)."""
 
     mass: float = 0.0
     time: float = 0.0
     position: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    body: str = ""
 
 
 @dataclasses.dataclass
@@ -181,8 +183,10 @@ class FaultsConfig:
     kept, so θ = s θ_nominal); or one value per moving body (in the plant's
     body order), then one per joint with a velocity (its damping), then one
     per actuator with a reflected inertia (its rotor inertia; an arm without
-    drives has none). ``payload``: see :class:`PayloadConfig`, applied after
-    the scaling.
+    drives has none). ``true_damping``: each joint's viscous damping itself
+    (one per joint with a velocity, ≥ 0), set after the scaling (empty: as
+    scaled). ``payload``: see :class:`PayloadConfig`, applied after the
+    scaling.
     """
 
     torque_limit: list[float] | str = dataclasses.field(default_factory=list)
@@ -191,6 +195,7 @@ class FaultsConfig:
     noise_period: float = 1e-3
     noise_seed: int = 0
     true_theta_scale: list[float] = dataclasses.field(default_factory=list)
+    true_damping: list[float] = dataclasses.field(default_factory=list)
     payload: PayloadConfig = dataclasses.field(default_factory=PayloadConfig)
 
 
@@ -207,12 +212,58 @@ class SweepConfig:
     rotor inertia (of the actuators that have one) are scaled by its own
     draw in [1 − spread, 1 + spread] (in [0, 1); default 0.5,
     ±50 %; 0: the file's ``faults.true_theta_scale``), recorded as the run's
-    ``true_theta_scale``. See :mod:`blf_drake.sweep.monte_carlo`.
+    ``true_theta_scale``. With an ``uncertainty:`` section the runs draw
+    from that set instead (:mod:`blf_drake.sweep.set_draws`), each range
+    uniformly, or with ``vertices`` at one of its ends. See
+    :mod:`blf_drake.sweep.monte_carlo`.
     """
 
     initial_error: float = 0.9
     theta_hat0_scale: list[float] = dataclasses.field(default_factory=list)
     true_theta_spread: float = 0.5
+    vertices: bool = False
+
+
+@dataclasses.dataclass
+class PayloadRangeConfig:
+    """A point mass the arm may carry, anywhere in a box: ``mass`` [low,
+    high] kg, at a point P whose position p_BoP_B [m] (in the frame of
+    ``body``, from its origin Bo, as Drake's body frames are) lies in the box
+    ``position`` [[x, y, z] low, [x, y, z] high]. ``body``: a moving body's
+    name (default: the last moving body, where ``faults.payload`` goes).
+    Empty ``mass``: no payload."""
+
+    body: str = ""
+    mass: list[float] = dataclasses.field(default_factory=list)
+    position: list[list[float]] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class UncertaintyConfig:
+    """Optional: the arms and initial states a certificate must hold for
+    (:mod:`blf_drake.analysis.certificate`).
+
+    ``bodies``: every moving body's spatial inertia may be s_b × the
+    nominal one, s_b in [1 − bodies, 1 + bodies] (a fraction in [0, 1));
+    or, written as a mapping {body name: fraction}, per body (the bodies not
+    named are exact; read into ``body_fractions``). ``rotor_inertia``: each
+    reflected rotor inertia within ± that fraction. ``damping``: [low,
+    high], each joint's viscous damping anywhere in it [N·m·s/rad or N·s/m]
+    (empty: the model's). ``payload``: :class:`PayloadRangeConfig`.
+    ``initial_error``: |e_i(0)| ≤ initial_error · Δ_i (a fraction in
+    [0, 1); 0: the file's own initial position). ``initial_velocity_error``:
+    |v_i(0) − the file's v_i(0)| ≤ this [rad/s or m/s].
+    """
+
+    bodies: float = 0.0
+    body_fractions: dict[str, float] = dataclasses.field(default_factory=dict)
+    rotor_inertia: float = 0.0
+    damping: list[float] = dataclasses.field(default_factory=list)
+    payload: PayloadRangeConfig = dataclasses.field(
+        default_factory=PayloadRangeConfig
+    )
+    initial_error: float = 0.0
+    initial_velocity_error: float = 0.0
 
 
 @dataclasses.dataclass
@@ -239,6 +290,8 @@ class Scenario:
     )
     faults: FaultsConfig = dataclasses.field(default_factory=FaultsConfig)
     sweep: SweepConfig = dataclasses.field(default_factory=SweepConfig)
+    #: The set a certificate holds for (None: no ``uncertainty:`` section).
+    uncertainty: UncertaintyConfig | None = None
     #: Where the scenario came from (not YAML keys): its name, and the
     #: folder that relative paths in it start from.
     name: str = dataclasses.field(default="", metadata={"yaml": False})

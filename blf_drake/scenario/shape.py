@@ -69,8 +69,21 @@ def _check_union(check, kind, value, where: str, shown: str) -> None:
     raise ScenarioError(f"{where} = {shown}: {' or '.join(errors)}")
 
 
+def _optional(kind):
+    """T for an optional section ``T | None`` (None stands for its absence)."""
+    args = typing.get_args(kind)
+    if typing.get_origin(kind) is types.UnionType and type(None) in args:
+        (inner,) = [a for a in args if a is not type(None)]
+        return inner
+    return None
+
+
 def _check_value(kind, value, where: str) -> None:
     origin = typing.get_origin(kind)
+    if _optional(kind) is not None:
+        if value is not None:
+            _check_value(_optional(kind), value, where)
+        return
     if origin is types.UnionType:
         _check_union(_check_value, kind, value, where, repr(value))
         return
@@ -153,6 +166,10 @@ def _check_typed(kind, value, where: str) -> None:
         raise ScenarioError(f"{where} = {_shown(value)}: must be {what}")
 
     origin = typing.get_origin(kind)
+    if _optional(kind) is not None:
+        if value is not None:
+            _check_typed(_optional(kind), value, where)
+        return
     if origin is types.UnionType:
         _check_union(_check_typed, kind, value, where, _shown(value))
         return

@@ -31,6 +31,7 @@ from blf_drake.scenario import (
     run_design,
 )
 from blf_drake.scenario.check import check_sweep
+from blf_drake.scenario.uncertainty import certify_scenario
 from blf_drake.sweep.cluster import RunPool, as_pool
 from blf_drake.sweep.records import (
     SweepFile,
@@ -38,6 +39,7 @@ from blf_drake.sweep.records import (
     scenario_identity,
     sweep_header,
 )
+from blf_drake.sweep.set_draws import draw_from_set
 from blf_drake.sweep.tasks import RunTimeout, deadline, run_tasks
 
 # ------------------------------------------------------------- Monte Carlo
@@ -63,17 +65,24 @@ def draw_run(
 
     A function of (scenario, seed, run) only, through
     ``numpy.random.default_rng([seed, run])``, so every executor gives
-    every run the same draws. See :class:`blf_drake.scenario.SweepConfig`.
+    every run the same draws. See :class:`blf_drake.scenario.SweepConfig`;
+    a scenario with an ``uncertainty:`` section draws from that set
+    (:func:`blf_drake.sweep.set_draws.draw_from_set`).
     ``prepared``: ``prepare(scenario)``, if at hand (else made here).
     """
     rng = np.random.default_rng([seed, run])
     drawn = copy.deepcopy(scenario)
     config = scenario.sweep
     check_sweep(config)
-    if prepared is None and (config.initial_error > 0 or config.true_theta_spread):
+    from_set = scenario.uncertainty is not None
+    if prepared is None and (
+        from_set or config.initial_error > 0 or config.true_theta_spread
+    ):
         prepared = prepare(scenario)
     draws: dict = {}
-    if config.initial_error > 0:
+    if from_set:
+        draws = draw_from_set(scenario, drawn, prepared, rng)
+    if config.initial_error > 0 and not from_set:
         Delta = prepared.Delta
         e0 = rng.uniform(-1.0, 1.0, Delta.size) * config.initial_error * Delta
         qd0 = prepared.trajectory.Eval(0.0)[0]
@@ -84,7 +93,7 @@ def draw_run(
         drawn.theta_hat0_scale = float(rng.uniform(low, high))
         draws["theta_hat0_scale"] = drawn.theta_hat0_scale
     spread = config.true_theta_spread
-    if spread != 0.0:
+    if spread != 0.0 and not from_set:
         # One draw per part: bodies, joints, then actuators with a rotor.
         count = true_theta_parts(prepared.plant).total
         scales = rng.uniform(1.0 - spread, 1.0 + spread, count)
@@ -145,6 +154,13 @@ def run_one(
             base = prepared_once(scenario)
             drawn, record["draws"] = draw_run(scenario, settings.seed, run, base)
             prepared = prepare(drawn, like=base)
+            if scenario.uncertainty is not None and "theta_hat0_scale" not in (
+                record["draws"]
+            ):
+                # The run's a-priori bound is the set's (the file's initial
+                # state its centre), not one around the state drawn.
+                certify_scenario(base)
+                prepared._certificates = base._certificates
             result = run_design(prepared, design, settings.duration)
             record["report"] = report_design(prepared, result)
     except RunTimeout:

@@ -82,6 +82,14 @@ class DesignSummary:
     #: Reported runs whose certified bound reached the gain's cap,
     #: (1 − 1e-6) Δ_i, for some joint (None: Δ not given, or no bound).
     certified_at_cap: int | None = None
+    #: Against the a-priori bound of the scenario's uncertainty: set (None:
+    #: no such bound, or Δ not given): the runs that have it, those whose
+    #: max |e_i| went past it (all; with the conditions holding), and the
+    #: largest max |e_i| / a-priori bound_i.
+    a_priori_runs: int | None = None
+    a_priori_exceeded: int | None = None
+    a_priori_exceeded_held: int | None = None
+    a_priori_worst: float | None = None
 
 
 def summarize(
@@ -111,6 +119,7 @@ def summarize(
         vdots = [r["max_Vdot"] for r in reports if r["max_Vdot"] is not None]
         nonpositive = sum(v <= VDOT_SLACK for v in vdots)
         at_cap = None if Delta is None else [joints_at_cap(r, Delta) for r in reports]
+        a_priori = _against_a_priori(reports, Delta)
         summaries.append(
             DesignSummary(
                 design=name,
@@ -133,9 +142,35 @@ def summarize(
                 certified_at_cap=None
                 if at_cap is None or all(x is None for x in at_cap)
                 else sum(bool(x) for x in at_cap),
+                **a_priori,
             )
         )
     return summaries
+
+
+def _against_a_priori(reports: list[dict], Delta) -> dict:
+    """The a-priori fields of :class:`DesignSummary` over ``reports``."""
+    mine = [r for r in reports if r.get("a_priori_e_bound") is not None]
+    if Delta is None or not mine:
+        return {}
+    Delta = np.asarray(Delta, dtype=float)
+    ratios = [
+        float(
+            np.max(
+                np.asarray(r["max_abs_e_over_delta"]) * Delta
+                / np.asarray(r["a_priori_e_bound"])
+            )
+        )
+        for r in mine
+    ]
+    past = [ratio > 1.0 or r["violated"] for ratio, r in zip(ratios, mine, strict=True)]
+    held = [r.get("theorem_conditions_hold") is True for r in mine]
+    return {
+        "a_priori_runs": len(mine),
+        "a_priori_exceeded": sum(past),
+        "a_priori_exceeded_held": sum(p and h for p, h in zip(past, held, strict=True)),
+        "a_priori_worst": max(ratios),
+    }
 
 
 def claim_lines(summaries: list[DesignSummary], barriers: Iterable[str]) -> list[str]:
@@ -175,6 +210,14 @@ def claim_lines(summaries: list[DesignSummary], barriers: Iterable[str]) -> list
                     "V(0) certified no bound short of the gain's cap, (1 − 1e-6) Δ_i:",
                     f"    there {CAP_NOTE}",
                 ]
+    for s in summaries:
+        if s.a_priori_runs:
+            lines.append(
+                f"a-priori bound (the uncertainty: set, before any run): {s.design} "
+                f"went past it in {s.a_priori_exceeded} of {s.a_priori_runs} runs "
+                f"({s.a_priori_exceeded_held} with its conditions holding); largest "
+                f"max |e_i| / bound_i {s.a_priori_worst:.4g}"
+            )
     for s in summaries:
         if s.not_held is None or not s.not_held.runs:
             continue

@@ -19,9 +19,10 @@ steps pass ``IntegratorSettings.max_steps`` (default
 :data:`blf_drake.systems.integrators.DEFAULT_MAX_STEPS`) stops there, with status
 ``failed`` and a message saying where it stood (a runaway closed loop, e.g.
 a huge Γ or initial velocity, makes the error-controlled step tiny and would
-otherwise run for hours). A run taking more than :data:`PROGRESS_AFTER_S` shows its
+otherwise run for hours). A run taking more than
+:data:`~blf_drake.systems.barrier_monitor.PROGRESS_AFTER_S` shows its
 simulated time and steps on a terminal (stderr, in the main process only),
-on one line rewritten at most every :data:`PROGRESS_EVERY_S` and cleared
+on one line rewritten at most every few seconds and cleared
 at the end.
 
 The integrator, its step budget and the loggers' period of a fixed-step
@@ -31,7 +32,7 @@ run are :class:`blf_drake.systems.integrators.IntegratorSettings`.
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing
+import math
 import sys
 import time
 import typing
@@ -39,16 +40,13 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import Context, Diagram, EventStatus, System
+from pydrake.systems.framework import Context, Diagram, System
 
+from blf_drake.systems.barrier_monitor import BarrierMonitor, Progress, terminal
 from blf_drake.systems.diagram import ClosedLoop
 from blf_drake.systems.integrators import IntegratorSettings
 
 STATUSES = ("ok", "constraint_violated", "barrier_crossed", "failed")
-#: A run's progress shows on a terminal once it has taken this long [s],
-#: then at most once every PROGRESS_EVERY_S.
-PROGRESS_AFTER_S = 3.0
-PROGRESS_EVERY_S = 1.0
 
 #: A change of the true arm: (t, f), f(plant, plant_context) at time t.
 PlantChange = tuple[float, Callable[[typing.Any, Context], None]]
@@ -85,102 +83,147 @@ class SimulationResult:
     plant_changes: list[dict] = dataclasses.field(default_factory=list)
 
 
-class _Progress:
-    """The simulated time and steps of a long run, on one line of a terminal."""
+class LoopSimulator:
+    """Drake's Simulator for ``loop``, set up as :func:`Simulate` sets it up:
+    the integrator (``ApplySimulatorConfig`` of ``integrator``), the plant
+    state (q0, v0), the true arm's changes at t ≤ 0 applied, the
+    :class:`~blf_drake.systems.barrier_monitor.BarrierMonitor`.
 
-    def __init__(self, name: str, duration: float, max_steps: int, stream):
-        self._text = f"  {name}: t = {{:.4g}} of {duration:g} s, {{}} steps"
-        self._text += f" (budget {max_steps})"
-        self._stream = stream
-        self._next = time.perf_counter() + PROGRESS_AFTER_S
-        self._width = 0
-
-    def update(self, t: float, steps: int) -> None:
-        now = time.perf_counter()
-        if now < self._next:
-            return
-        self._next = now + PROGRESS_EVERY_S
-        line = self._text.format(t, steps)
-        self._stream.write("\r" + line.ljust(self._width))
-        self._stream.flush()
-        self._width = len(line)
-
-    def clear(self) -> None:
-        if self._width:
-            self._stream.write("\r" + " " * self._width + "\r")
-            self._stream.flush()
-            self._width = 0
-
-
-def _terminal():
-    """stderr if it is a terminal and this is the main process (not a worker
-    of a pool, whose lines would mix with the pool's progress bar), else None."""
-    try:
-        tty = sys.stderr.isatty()
-    except (AttributeError, ValueError):  # replaced, or closed
-        return None
-    return sys.stderr if tty and multiprocessing.parent_process() is None else None
-
-
-class BarrierMonitor:
-    """A simulator monitor of ``loop``: after every step, the step budget, the
-    progress line, and |e_i| < Δ_i (see the module docstring)."""
+    Advance it with :meth:`AdvanceTo` (as often as you like; the changes of
+    ``plant_changes`` at t > 0 are applied when it passes them, a barrier
+    crossing or a spent step budget stops it for good) and read the run with
+    :meth:`result`. ``simulator`` is the Drake object (its context, its
+    integrator); advance through this class, which applies the changes and
+    turns a stop into a status. ``duration``: the run's planned length, if
+    known (a change at or past it is not applied; the budget's message
+    names it).
+    """
 
     def __init__(
         self,
         loop: ClosedLoop,
-        simulator: Simulator,
-        duration: float,
-        max_steps: int,
-        progress: _Progress | None = None,
+        q0: np.ndarray,
+        v0: np.ndarray,
+        integrator: IntegratorSettings | None = None,
+        plant_changes: Sequence[PlantChange] = (),
+        progress: bool | None = None,
+        duration: float | None = None,
     ):
-        self._loop, self._simulator = loop, simulator
-        self._duration, self._max_steps = duration, max_steps
-        self._progress = progress
-        self._last_time = 0.0
-        self.first_violation_time: float | None = None
-        self.crossing_message: str | None = None
-        self.budget_message: str | None = None
+        integrator = integrator or IntegratorSettings()
+        self.loop = loop
+        diagram, plant = loop.diagram, loop.plant
+        self.simulator = simulator = Simulator(diagram)
+        ApplySimulatorConfig(integrator.to_simulator_config(), simulator)
+        self._root = root = simulator.get_mutable_context()
+        self._plant_context = plant.GetMyMutableContextFromRoot(root)
+        plant.SetPositions(self._plant_context, np.asarray(q0, dtype=float))
+        plant.SetVelocities(self._plant_context, np.asarray(v0, dtype=float))
+        changes = sorted(plant_changes, key=lambda change: change[0])
+        initial = [f for t, f in changes if t <= 0.0]
+        end = math.inf if duration is None else duration
+        self._later = [(float(t), f) for t, f in changes if 0.0 < t < end]
+        for f in initial:
+            f(plant, self._plant_context)
+        if initial:
+            SetTrueParameters(diagram, self._plant_context)
 
-    def __call__(self, root_context) -> EventStatus:
-        t = root_context.get_time()
-        steps = self._simulator.get_num_steps_taken()
-        if self._progress is not None:
-            self._progress.update(t, steps)
-        status = self._check_barrier(root_context, t)
-        if status is not None:
-            return status
-        last_step, self._last_time = t - self._last_time, t
-        if steps < self._max_steps:
-            return EventStatus.Succeeded()
-        self.budget_message = (
-            f"stopped at t = {t:.6g} s of {self._duration:g} s: the step budget "
-            f"simulator.max_steps = {self._max_steps} is spent (last step "
-            f"{last_step:.3g} s)"
+        e0 = loop.tracking_error(root)
+        Delta = loop.Delta
+        if np.any(np.abs(e0) >= Delta):
+            i = int(np.argmax(np.abs(e0) / Delta))
+            raise ValueError(
+                f"initial tracking error |e_{i + 1}(0)| = {abs(e0[i]):.6g} must be "
+                f"< Delta_{i + 1} = {Delta[i]:.6g}"
+            )
+        self._V_initial = self._lyapunov_value()
+        stream = terminal() if progress is None else (sys.stderr if progress else None)
+        self._line = (
+            None
+            if stream is None
+            else Progress(loop.name, end, integrator.max_steps, stream)
         )
-        # Named after the diagram: a Python system here crashes pydrake.
-        return EventStatus.ReachedTermination(self._loop.diagram, self.budget_message)
+        self.monitor = BarrierMonitor(
+            loop, simulator, duration, integrator.max_steps, self._line
+        )
+        simulator.set_monitor(self.monitor)
+        self._status, self._message = "ok", ""
+        self._applied: list[dict] = []
+        self._wall_time = 0.0
+        self._initialized = False
 
-    def _check_barrier(self, root_context, t: float) -> EventStatus | None:
-        # e = qd − q straight from the source and the plant: reading the
-        # controller's port would compute τ once more per step.
-        e = self._loop.tracking_error(root_context)
-        Delta = self._loop.Delta
-        ratio = np.abs(e) / Delta
-        if np.all(ratio < 1.0):
+    @property
+    def stopped(self) -> bool:
+        """Whether the run was stopped (a crossing, a failure, the budget)."""
+        return self._status != "ok" or self.monitor.budget_message is not None
+
+    def _lyapunov_value(self) -> float | None:
+        controller = self.loop.controller
+        if not hasattr(controller, "CalcLyapunovValue"):
             return None
-        if self.first_violation_time is None:
-            self.first_violation_time = t
-        if not self._loop.stop_at_barrier and np.all(np.isfinite(e)):
-            return None
-        i = int(np.nanargmax(ratio)) if np.any(np.isfinite(ratio)) else 0
-        self.crossing_message = (
-            f"joint {i + 1} reached the barrier at t = {t:.6g} s: "
-            f"|e| = {abs(e[i]):.6g} >= Delta = {Delta[i]:.6g}"
+        return float(
+            controller.CalcLyapunovValue(controller.GetMyContextFromRoot(self._root))
         )
-        # Failed() must name a C++ system (the diagram): naming a Python
-        # LeafSystem here crashes the process in pydrake 1.51.
-        return EventStatus.Failed(self._loop.diagram, self.crossing_message)
+
+    def AdvanceTo(self, t_final: float) -> None:
+        """Advances the run to ``t_final`` (nothing once it has stopped)."""
+        if self.stopped:
+            return
+        plant, diagram = self.loop.plant, self.loop.diagram
+        start = time.perf_counter()
+        try:
+            if not self._initialized:
+                self._initialized = True
+                self.simulator.Initialize()
+            # One simulator over all segments: the monitor, the step count and
+            # the loggers carry over; only the parameters change between them.
+            while self._later and self._later[0][0] < t_final:
+                t, f = self._later.pop(0)
+                self.simulator.AdvanceTo(t)
+                if self.monitor.budget_message is not None:
+                    return
+                V_before = self._lyapunov_value()
+                f(plant, self._plant_context)
+                SetTrueParameters(diagram, self._plant_context)
+                self._applied.append(
+                    {"time": t, "V_before": V_before, "V_after": self._lyapunov_value()}
+                )
+            self.simulator.AdvanceTo(t_final)
+        except RuntimeError as error:
+            if self.monitor.crossing_message is not None:
+                self._status = "barrier_crossed"
+                self._message = self.monitor.crossing_message
+            else:
+                self._status = "failed"
+                self._message = _failure_message(self.loop, self._root, error)
+        finally:
+            if self._line is not None:
+                self._line.clear()
+            self._wall_time += time.perf_counter() - start
+
+    def result(self) -> SimulationResult:
+        """The run so far: its logs as time series, its status and message."""
+        monitor, loop = self.monitor, self.loop
+        status, message = self._status, self._message
+        if monitor.budget_message is not None:
+            status, message = "failed", monitor.budget_message
+        if status == "ok" and monitor.first_violation_time is not None:
+            status = "constraint_violated"
+            message = (
+                f"|e| left the bound first at t = {monitor.first_violation_time:.6g} s"
+            )
+        logs = {name: sink.FindLog(self._root) for name, sink in loop.loggers.items()}
+        return SimulationResult(
+            design=loop.name,
+            Delta=loop.Delta.copy(),
+            status=status,
+            message=message,
+            V_initial=self._V_initial,
+            steps=self.simulator.get_num_steps_taken(),
+            wall_time_s=self._wall_time,
+            first_violation_time=monitor.first_violation_time,
+            **_time_series(logs, loop.plant.num_positions()),
+            plant_changes=list(self._applied),
+        )
 
 
 def Simulate(
@@ -196,108 +239,22 @@ def Simulate(
 
     At most ``integrator.max_steps`` steps (then status 'failed'); with
     ``progress`` (None: when stderr is a terminal) a run taking longer than
-    :data:`PROGRESS_AFTER_S` shows its progress there.
+    :data:`~blf_drake.systems.barrier_monitor.PROGRESS_AFTER_S` shows its
+    progress there.
 
     ``plant_changes``: (t, f) pairs; each f(plant, plant_context) changes the
     true arm at time t (see the module docstring). Those at t ≤ 0 are applied
     before the run starts (so V(0) is the true arm's); a later one stops the
     simulator at t (``AdvanceTo(t)``), is applied, and the run goes on, with
     V just before and after recorded in ``result.plant_changes``. Changes at
-    t ≥ ``duration`` change nothing simulated and are not applied.
+    t ≥ ``duration`` change nothing simulated and are not applied. The same
+    as :class:`LoopSimulator` advanced to ``duration`` at once.
     """
-    integrator = integrator or IntegratorSettings()
-    diagram, plant, controller = loop.diagram, loop.plant, loop.controller
-    simulator = Simulator(diagram)
-    ApplySimulatorConfig(integrator.to_simulator_config(), simulator)
-    root = simulator.get_mutable_context()
-    plant_context = plant.GetMyMutableContextFromRoot(root)
-    plant.SetPositions(plant_context, np.asarray(q0, dtype=float))
-    plant.SetVelocities(plant_context, np.asarray(v0, dtype=float))
-    changes = sorted(plant_changes, key=lambda change: change[0])
-    initial = [f for t, f in changes if t <= 0.0]
-    later = [(float(t), f) for t, f in changes if 0.0 < t < duration]
-    for f in initial:
-        f(plant, plant_context)
-    if initial:
-        SetTrueParameters(diagram, plant_context)
-
-    e0 = loop.tracking_error(root)
-    Delta = loop.Delta
-    if np.any(np.abs(e0) >= Delta):
-        i = int(np.argmax(np.abs(e0) / Delta))
-        raise ValueError(
-            f"initial tracking error |e_{i + 1}(0)| = {abs(e0[i]):.6g} must be "
-            f"< Delta_{i + 1} = {Delta[i]:.6g}"
-        )
-    has_lyapunov = hasattr(controller, "CalcLyapunovValue")
-
-    def lyapunov_value() -> float | None:
-        if not has_lyapunov:
-            return None
-        return float(
-            controller.CalcLyapunovValue(controller.GetMyContextFromRoot(root))
-        )
-
-    V_initial = lyapunov_value()
-
-    stream = _terminal() if progress is None else (sys.stderr if progress else None)
-    line = (
-        None
-        if stream is None
-        else _Progress(loop.name, duration, integrator.max_steps, stream)
+    simulator = LoopSimulator(
+        loop, q0, v0, integrator, plant_changes, progress, duration=duration
     )
-    monitor = BarrierMonitor(loop, simulator, duration, integrator.max_steps, line)
-    simulator.set_monitor(monitor)
-    status, message = "ok", ""
-    applied: list[dict] = []
-    start = time.perf_counter()
-    try:
-        simulator.Initialize()
-        # One simulator over all segments: the monitor, the step count and
-        # the loggers carry over; only the parameters change between them.
-        for t, f in later:
-            simulator.AdvanceTo(t)
-            if monitor.budget_message is not None:
-                break
-            V_before = lyapunov_value()
-            f(plant, plant_context)
-            SetTrueParameters(diagram, plant_context)
-            applied.append(
-                {"time": t, "V_before": V_before, "V_after": lyapunov_value()}
-            )
-        else:
-            simulator.AdvanceTo(duration)
-    except RuntimeError as error:
-        if monitor.crossing_message is not None:
-            status, message = "barrier_crossed", monitor.crossing_message
-        else:
-            status, message = "failed", _failure_message(loop, root, error)
-    finally:
-        if line is not None:
-            line.clear()
-    if monitor.budget_message is not None:
-        status, message = "failed", monitor.budget_message
-    wall_time = time.perf_counter() - start
-    if status == "ok" and monitor.first_violation_time is not None:
-        status = "constraint_violated"
-        message = (
-            f"|e| left the bound first at t = {monitor.first_violation_time:.6g} s"
-        )
-
-    logs = {name: sink.FindLog(root) for name, sink in loop.loggers.items()}
-    result = SimulationResult(
-        design=loop.name,
-        Delta=Delta.copy(),
-        status=status,
-        message=message,
-        V_initial=V_initial,
-        steps=simulator.get_num_steps_taken(),
-        wall_time_s=wall_time,
-        first_violation_time=monitor.first_violation_time,
-        **_time_series(logs, plant.num_positions()),
-        plant_changes=applied,
-    )
-    return result
+    simulator.AdvanceTo(duration)
+    return simulator.result()
 
 
 def SetTrueParameters(system: System, plant_context: Context) -> None:

@@ -1,0 +1,122 @@
+"""The monitor of a closed loop's simulation: after every accepted step,
+the step budget, a progress line on a terminal, and |e_i| < Δ_i (see
+:mod:`blf_drake.systems.simulation`)."""
+
+from __future__ import annotations
+
+import multiprocessing
+import sys
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
+
+from blf_drake.systems.diagram import ClosedLoop
+
+#: A run's progress shows on a terminal once it has taken this long [s],
+#: then at most once every PROGRESS_EVERY_S.
+PROGRESS_AFTER_S = 3.0
+PROGRESS_EVERY_S = 1.0
+
+
+class Progress:
+    """The simulated time and steps of a long run, on one line of a terminal."""
+
+    def __init__(self, name: str, duration: float, max_steps: int, stream):
+        self._text = f"  {name}: t = {{:.4g}} of {duration:g} s, {{}} steps"
+        self._text += f" (budget {max_steps})"
+        self._stream = stream
+        self._next = time.perf_counter() + PROGRESS_AFTER_S
+        self._width = 0
+
+    def update(self, t: float, steps: int) -> None:
+        now = time.perf_counter()
+        if now < self._next:
+            return
+        self._next = now + PROGRESS_EVERY_S
+        line = self._text.format(t, steps)
+        self._stream.write("\r" + line.ljust(self._width))
+        self._stream.flush()
+        self._width = len(line)
+
+    def clear(self) -> None:
+        if self._width:
+            self._stream.write("\r" + " " * self._width + "\r")
+            self._stream.flush()
+            self._width = 0
+
+
+def terminal():
+    """stderr if it is a terminal and this is the main process (not a worker
+    of a pool, whose lines would mix with the pool's progress bar), else None."""
+    try:
+        tty = sys.stderr.isatty()
+    except (AttributeError, ValueError):  # replaced, or closed
+        return None
+    return sys.stderr if tty and multiprocessing.parent_process() is None else None
+
+
+class BarrierMonitor:
+    """A simulator monitor of ``loop``: after every step, the step budget, the
+    progress line, and |e_i| < Δ_i (see the module docstring). ``duration``
+    (None: not known) is named where the budget stops a run."""
+
+    def __init__(
+        self,
+        loop: ClosedLoop,
+        simulator: Simulator,
+        duration: float | None,
+        max_steps: int,
+        progress: Progress | None = None,
+    ):
+        self._loop, self._simulator = loop, simulator
+        self._duration, self._max_steps = duration, max_steps
+        self._progress = progress
+        self._last_time = 0.0
+        self.first_violation_time: float | None = None
+        self.crossing_message: str | None = None
+        self.budget_message: str | None = None
+
+    def __call__(self, root_context) -> EventStatus:
+        t = root_context.get_time()
+        steps = self._simulator.get_num_steps_taken()
+        if self._progress is not None:
+            self._progress.update(t, steps)
+        status = self._check_barrier(root_context, t)
+        if status is not None:
+            return status
+        last_step, self._last_time = t - self._last_time, t
+        if steps < self._max_steps:
+            return EventStatus.Succeeded()
+        of = "" if self._duration is None else f" of {self._duration:g} s"
+        self.budget_message = (
+            f"stopped at t = {t:.6g} s{of}: the step budget "
+            f"simulator.max_steps = {self._max_steps} is spent (last step "
+            f"{last_step:.3g} s)"
+        )
+        # Named after the diagram: a Python system here crashes pydrake.
+        return EventStatus.ReachedTermination(self._loop.diagram, self.budget_message)
+
+    def _check_barrier(self, root_context, t: float) -> EventStatus | None:
+        # e = qd − q straight from the source and the plant: reading the
+        # controller's port would compute τ once more per step.
+        e = self._loop.tracking_error(root_context)
+        Delta = self._loop.Delta
+        ratio = np.abs(e) / Delta
+        if np.all(ratio < 1.0):
+            return None
+        if self.first_violation_time is None:
+            self.first_violation_time = t
+        if not self._loop.stop_at_barrier and np.all(np.isfinite(e)):
+            return None
+        i = int(np.nanargmax(ratio)) if np.any(np.isfinite(ratio)) else 0
+        self.crossing_message = (
+            f"joint {i + 1} reached the barrier at t = {t:.6g} s: "
+            f"|e| = {abs(e[i]):.6g} >= Delta = {Delta[i]:.6g}"
+        )
+        # Failed() must name a C++ system (the diagram): naming a Python
+        # LeafSystem here crashes the process in pydrake 1.51.
+        return EventStatus.Failed(self._loop.diagram, self.crossing_message)
+
+
