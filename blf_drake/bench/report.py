@@ -182,6 +182,28 @@ def format_report(report: dict) -> str:
                 ],
             ),
         ]
+    if report.get("hardware") and not any(r["multicast"] for r in report["hardware"]):
+        parts += ["", "hardware loop: skipped (no multicast route for udpm://)"]
+    elif report.get("hardware"):
+        parts += [
+            "",
+            "hardware loop (python -m blf_drake hardware against sim-robot "
+            "--realtime over udpm://; ms)",
+            _format(
+                [_in_ms(row) for row in report["hardware"] if row["multicast"]],
+                [
+                    ("arm", "arm", "s"),
+                    ("ticks", "ticks", "d"),
+                    ("latency_p50", "latency p50", ".3f"),
+                    ("latency_p99", "p99", ".3f"),
+                    ("latency_max", "max", ".3f"),
+                    ("period_p99", "period p99", ".3f"),
+                    ("missed", "missed", "d"),
+                    ("longest_missed_streak", "streak", "d"),
+                    ("status", "status", "s"),
+                ],
+            ),
+        ]
     if "scaling" in report:
         parts += ["", *_scaling_lines(report["scaling"])]
     return "\n".join(parts)
@@ -218,3 +240,9 @@ def _scaling_lines(rows: list[dict]) -> list[str]:
             for key in keys
         ),
     ]
+
+
+def _in_ms(row: dict) -> dict:
+    keys = ("latency_p50", "latency_p99", "latency_max", "period_p99")
+    nan = float("nan")  # a run stopped before its first tick has no times
+    return row | {k: nan if row.get(k) is None else row[k] * 1e3 for k in keys}

@@ -32,6 +32,11 @@ loops the scenarios run.
   Drake's under RK3 and inside the barrier under RK2 at 1 kHz; the online
   regressor ≤ :data:`ONLINE_REGRESSOR_TARGET` inverse dynamics and the
   analysis ≤ :data:`ANALYSIS_TARGET` x the state-only run.
+- ``hardware`` (``--hardware``, :mod:`blf_drake.bench.hardware_timing`):
+  the status-driven loop against ``sim-robot --realtime`` in another
+  process over udpm://, 10 s of each 7-dof arm: latency p50/p99/max and
+  missed deadlines, with targets p99 ≤ 0.3 ms and missed ≤ 0.1 % (absent
+  without ``--hardware``; not in :data:`CONTRACT`).
 - ``sweep_scaling`` (``--scaling``, :mod:`blf_drake.bench.sweep_scaling`): Monte
   Carlo runs per second of ``sweep paper`` (tan, :data:`SWEEP_RUNS` runs of
   :data:`SWEEP_SECONDS` s) with 1 and 2 worker processes, start-up
@@ -55,6 +60,11 @@ from blf_drake.bench.costs import (
     bench_scaling,
     bench_yd_table,
     random_revolute_arm,
+)
+from blf_drake.bench.hardware_timing import (
+    HARDWARE_SECONDS,
+    bench_hardware,
+    hardware_targets,
 )
 from blf_drake.bench.loops import (
     DESIGN,
@@ -238,8 +248,9 @@ def check_targets(
     return targets
 
 
-def run(quick: bool = False, scaling: bool = False) -> dict:
-    """Runs the bench; returns the report (the JSON content)."""
+def run(quick: bool = False, scaling: bool = False, hardware: bool = False) -> dict:
+    """Runs the bench; returns the report (the JSON content). ``hardware``:
+    the ``hardware`` section too (:mod:`blf_drake.bench.hardware_timing`)."""
     repetitions = 1 if quick else 3
     duration = 0.2 if quick else CLOSED_LOOP_SECONDS
     scenarios = bench_scenarios(duration)
@@ -265,6 +276,9 @@ def run(quick: bool = False, scaling: bool = False) -> dict:
     }
     if scaling:
         report["scaling"] = bench_scaling(50 if quick else 1000, repetitions)
+    if hardware:
+        report["hardware"] = bench_hardware(1.0 if quick else HARDWARE_SECONDS)
+        report["targets"] += hardware_targets(report["hardware"])
     return report
 
 
@@ -281,8 +295,13 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="also random arms of 2 to 14 joints, and sweeps on 1 and 2 workers",
     )
+    parser.add_argument(
+        "--hardware",
+        action="store_true",
+        help="also the hardware loop against sim-robot --realtime over udpm://",
+    )
     args = parser.parse_args(argv)
-    report = run(quick=args.quick, scaling=args.scaling)
+    report = run(quick=args.quick, scaling=args.scaling, hardware=args.hardware)
     print(format_report(report))
     if args.json is not None:
         args.json.write_text(json.dumps(report, indent=2) + "\n")

@@ -27,10 +27,12 @@ exit status:
      left its bound is a result, not a failure
   1  a barrier design did not end ok (barrier_crossed, failed), or a
      simulation failed (max-period: in the run without sampling, T = 0;
-     sweep: in any run, or runs the machinery could not run, listed)
+     sweep: in any run, or runs the machinery could not run, listed;
+     hardware: the loop stopped at the barrier or by its watchdog)
   2  bad input (arguments, scenario, output paths): one line on stderr,
      nothing simulated
-  130  interrupted (Ctrl-C): a sweep keeps every finished run on disk
+  130  interrupted (Ctrl-C): a sweep keeps every finished run on disk, the
+     hardware loop its log
 
 statuses of a run: ok; constraint_violated (a design without a barrier left
 |e_i| < Δ_i and ran on); barrier_crossed (a barrier design reached Δ_i and
@@ -255,6 +257,7 @@ def parse_arguments(argv) -> argparse.Namespace:
     certify.add_argument(
         "--json", type=Path, metavar="OUT.json", help="write the certificate here"
     )
+    add_hardware_parsers(commands, common, scenario_help)
     return parser.parse_args(argv)
 
 
@@ -294,4 +297,96 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
         type=float,
         default=DEFAULT_MARGIN,
         help="required (λmin(Ke α) − 1/(4 kn)) / λmin(Ke α)",
+    )
+
+
+def add_hardware_parsers(commands, common: dict, scenario_help: str) -> None:
+    """The parsers of ``hardware`` and ``sim-robot`` (:mod:`blf_drake.hardware`)."""
+    lcm_help = "the LCM URL: udpm://MULTICAST_IP:PORT[?ttl=0] or memq://"
+    robot_help = "iiwa (lcmt_iiwa_*, torque-only) or panda (lcmt_panda_*, torque)"
+    hardware = commands.add_parser(
+        "hardware",
+        help="run a barrier design against a robot over LCM, in real time",
+        description=_wrap(
+            "Runs the scenario's law, sampled at each status of the robot "
+            "(1 kHz), against Drake's iiwa or Panda driver over LCM: no command "
+            "in the first 0.25 s; stops commanding when the trajectory ends, a "
+            "measured |e_i| reaches Δ_i, no status comes for --watchdog s, or "
+            "Ctrl-C. Exit 0 done, 1 stopped, 2 bad input, 130 Ctrl-C."
+        ),
+        **common,
+    )
+    hardware.add_argument("scenario", help=scenario_help)
+    hardware.add_argument(
+        "--design", default="tan", help="a barrier design of the scenario"
+    )
+    hardware.add_argument("--robot", required=True, help=robot_help)
+    hardware.add_argument(
+        "--lcm", default="udpm://239.255.76.67:7667?ttl=0", help=lcm_help
+    )
+    hardware.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="run this long [s], within the scenario's duration (default: it)",
+    )
+    hardware.add_argument(
+        "--json", type=Path, metavar="OUT.json", help="write the report as JSON here"
+    )
+    hardware.add_argument(
+        "--log",
+        type=Path,
+        metavar="OUT.npz",
+        help="write t, q, v, τ commanded, τ measured here (blf_drake.hardware.records)",
+    )
+    hardware.add_argument(
+        "--watchdog",
+        type=float,
+        metavar="S",
+        help="stop when no status came for this long (default: 5 periods, 5 ms)",
+    )
+    sim = commands.add_parser(
+        "sim-robot",
+        help="a simulated robot behind its driver, over LCM",
+        description=_wrap(
+            "Simulates the scenario's true arm behind a simulated iiwa or Panda "
+            "driver (gravity compensation on the nominal model, start guard, "
+            "hold on an expired command, effort clipping; the Panda's filter and "
+            "rate limit), a status every 1 ms, until SIGINT, SIGTERM or "
+            "--duration; its own report in --json."
+        ),
+        **common,
+    )
+    sim.add_argument("scenario", help=scenario_help)
+    sim.add_argument("--robot", required=True, help=robot_help)
+    sim.add_argument("--lcm", default="udpm://239.255.76.67:7667?ttl=0", help=lcm_help)
+    mode = sim.add_mutually_exclusive_group()
+    mode.add_argument(
+        "--realtime",
+        action="store_true",
+        help="a status every 1 ms of the wall clock (the default)",
+    )
+    mode.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="advance one period per command received (deterministic, for tests)",
+    )
+    sim.add_argument(
+        "--duration", type=float, metavar="S", help="stop at this simulated time [s]"
+    )
+    sim.add_argument(
+        "--json", type=Path, metavar="OUT.json", help="write its report as JSON here"
+    )
+    sim.add_argument(
+        "--low-pass-hz",
+        type=float,
+        default=30.0,
+        help="the Panda's command filter cutoff [Hz], as drake-franka-driver's "
+        "--low_pass_freq (0: none)",
+    )
+    sim.add_argument(
+        "--rate-limit",
+        type=float,
+        default=1000.0,
+        help="the Panda's torque rate limit [N·m/s], libfranka's (0: none)",
     )

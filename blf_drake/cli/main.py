@@ -2,7 +2,9 @@
 one line and exit status 2.
 
 ``run`` (:mod:`.run_command`), ``max-period`` (:mod:`.period_command`),
-``sweep`` (:mod:`.sweep_command`) and ``design`` (:mod:`.design_command`).
+``sweep`` (:mod:`.sweep_command`), ``design`` (:mod:`.design_command`),
+``certify`` (:mod:`.certify_command`), ``hardware`` and ``sim-robot``
+(:mod:`.hardware_command`, :mod:`.sim_robot_command`).
 The exit status is a contract (:data:`EXIT_STATUS`): 0 when every barrier
 design ended ``ok``, 1 when one did not (or a simulation failed), 2 for bad
 input, which prints one line to stderr before anything is simulated; output
@@ -16,9 +18,11 @@ import sys
 from blf_drake.cli.arguments import EXIT_BAD_INPUT, EXIT_STATUS, PROG, parse_arguments
 from blf_drake.cli.certify_command import certify_command
 from blf_drake.cli.design_command import design_command
+from blf_drake.cli.hardware_command import hardware
 from blf_drake.cli.output_paths import check_output_path, check_outputs
 from blf_drake.cli.period_command import max_period
 from blf_drake.cli.run_command import exit_status, run
+from blf_drake.cli.sim_robot_command import sim_robot
 from blf_drake.cli.sweep_command import record_status, sweep
 from blf_drake.outputs.tables import format_table
 from blf_drake.scenario import ScenarioError
@@ -46,6 +50,10 @@ def main(argv=None) -> int:
             return design_command(args)
         if args.command == "certify":
             return certify_command(args)
+        if args.command == "hardware":
+            return hardware(args)
+        if args.command == "sim-robot":
+            return sim_robot(args)
         return run(args)
     except ScenarioError as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)

@@ -18,6 +18,7 @@ from blf_drake.law.barriers import GAIN_DESIGNS, make_gain_design
 from blf_drake.law.control_law import ControlGains, check_vector
 from blf_drake.model import limits
 from blf_drake.scenario.budgets import check_accuracy, check_scenario_budgets
+from blf_drake.scenario.hardware_check import check_hardware
 from blf_drake.scenario.parts import (
     make_trajectory,
     prepare_baselines,
@@ -73,6 +74,7 @@ def prepare(
     integrator = _integrator_settings(s.simulator)
     sample_period = _sample_period(c)
     check_sweep(s.sweep)
+    check_hardware(s.hardware, s.folder)
 
     if like is not None and not isinstance(like, PreparedScenario):
         raise ScenarioError(

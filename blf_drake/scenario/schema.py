@@ -224,6 +224,33 @@ class SweepConfig:
     vertices: bool = False
 
 
+#: The robots the hardware path drives (``hardware.robot``, ``--robot``).
+ROBOTS = ("iiwa", "panda")
+
+
+#: Who compensates gravity on the robot (``hardware.gravity``).
+GRAVITY_POLICIES = ("robot", "none")
+
+
+@dataclasses.dataclass
+class HardwareConfig:
+    """Optional: how the law meets a real robot (:mod:`blf_drake.hardware`);
+    the defaults change nothing else a scenario does.
+
+    ``robot``: ``iiwa`` or ``panda`` (empty: the one ``--robot`` names).
+    ``gravity``: ``robot``, the robot adds its own gravity compensation (the
+    iiwa and the Panda always do), computed on the model ``robot_model``, so
+    the law sends τ − G_robot(q); ``none``: the robot adds nothing and the
+    law sends τ. ``robot_model``: the model file the robot's gravity is
+    computed on (relative to the scenario file; empty: the scenario's arm
+    with its nominal parameters).
+    """
+
+    robot: str = ""
+    gravity: str = "robot"
+    robot_model: str = ""
+
+
 @dataclasses.dataclass
 class PayloadRangeConfig:
     """A point mass the arm may carry, anywhere in a box: ``mass`` [low,
@@ -290,6 +317,7 @@ class Scenario:
     )
     faults: FaultsConfig = dataclasses.field(default_factory=FaultsConfig)
     sweep: SweepConfig = dataclasses.field(default_factory=SweepConfig)
+    hardware: HardwareConfig = dataclasses.field(default_factory=HardwareConfig)
     #: The set a certificate holds for (None: no ``uncertainty:`` section).
     uncertainty: UncertaintyConfig | None = None
     #: Where the scenario came from (not YAML keys): its name, and the
