@@ -33,7 +33,8 @@ Three ways in:
        gains = ControlGains(alpha=[2, 2], Kr=[1, 1], Gamma=[5, 1, 1, 5, 1],
                             kn=0.25, rho1=(6, 0), rho2=(6, 0))
        loop = MakeClosedLoop("two_link_direct_drive", SineRamp([0.7, 1.2], 1.0, 0.3),
-                             TanBarrier([1, 1], [0.1, 0.1]), gains, regressor="paper")
+                             TanBarrier(k=[1, 1], Delta=[0.1, 0.1]), gains,
+                             regressor="paper")
        result = Simulate(loop, 20.0, q0=[0.05, -0.05], v0=[0, 0])
 
    ``loop.diagram`` is an ordinary Drake Diagram; ``loop.controller`` (a

@@ -91,7 +91,7 @@ def test_your_own_diagram_as_the_docstring_builds_it():
     loop = MakeClosedLoop(
         "two_link_direct_drive",
         SineRamp([0.7, 1.2], 1.0, 0.3),
-        TanBarrier([1, 1], [0.1, 0.1]),
+        TanBarrier(k=[1, 1], Delta=[0.1, 0.1]),
         gains,
         regressor="paper",
     )

@@ -18,7 +18,7 @@ DESIGNS = [LogBarrier, TanBarrier, ConstantGain]
 @pytest.mark.parametrize("design_class", DESIGNS)
 def test_potential_gradient_is_gain_times_error(design_class, rng):
     """d(barrier term)/de_i = Ke_i(e) e_i: what puts eᵀ Ke ė into V̇."""
-    design = design_class(K, DELTA)
+    design = design_class(k=K, Delta=DELTA)
     h = 1e-7
     for _ in range(20):
         e = rng.uniform(-0.95, 0.95, 3) * DELTA
@@ -33,28 +33,28 @@ def test_potential_gradient_is_gain_times_error(design_class, rng):
 
 
 def test_gains_at_hand_computed_points():
-    log = LogBarrier(K, DELTA)
+    log = LogBarrier(k=K, Delta=DELTA)
     np.testing.assert_allclose(log.gain(np.zeros(3)), K / DELTA**2)
     np.testing.assert_allclose(log.gain(DELTA / 2), K / (0.75 * DELTA**2), rtol=1e-14)
     # tan(π/8) = √2 − 1, so at |e| = Δ/2 the tan gain is k (4 − 2√2).
-    tan = TanBarrier(K, DELTA)
+    tan = TanBarrier(k=K, Delta=DELTA)
     np.testing.assert_allclose(
         tan.gain(DELTA / 2), K * (4 - 2 * np.sqrt(2)), rtol=1e-14
     )
     np.testing.assert_allclose(tan.gain(np.zeros(3)), K)
-    np.testing.assert_allclose(ConstantGain(K, DELTA).gain(DELTA / 2), K)
+    np.testing.assert_allclose(ConstantGain(k=K, Delta=DELTA).gain(DELTA / 2), K)
 
 
 def test_tan_with_unit_k_is_the_papers_second_design(rng):
     e = rng.uniform(-0.9, 0.9, 3) * DELTA
     paper = 1 + np.tan(np.pi / 2 * e**2 / DELTA**2) ** 2
-    np.testing.assert_allclose(TanBarrier(np.ones(3), DELTA).gain(e), paper)
+    np.testing.assert_allclose(TanBarrier(k=np.ones(3), Delta=DELTA).gain(e), paper)
 
 
 def test_barrier_terms_grow_without_bound_at_the_bound():
     """At |e| = (1 − ε) Δ the log term is ≥ (k/2) ln(1/(2ε)) and the tan term
     ≥ (kΔ²/π)(1/(πε) − 1): both grow without bound as ε → 0."""
-    log, tan = LogBarrier(K, DELTA), TanBarrier(K, DELTA)
+    log, tan = LogBarrier(k=K, Delta=DELTA), TanBarrier(k=K, Delta=DELTA)
     k, D = K[0], DELTA[0]
     previous = (0.0, 0.0)
     for eps in (1e-2, 1e-4, 1e-6, 1e-8):
@@ -70,7 +70,7 @@ def test_barrier_terms_grow_without_bound_at_the_bound():
 @pytest.mark.parametrize("V0", [1e-3, 0.1, 3.0])
 def test_certified_bound_is_where_the_barrier_term_reaches_V0(design_class, V0):
     """With all of V(0) in joint i's barrier term, |e_i| sits exactly at the bound."""
-    design = design_class(K, DELTA)
+    design = design_class(k=K, Delta=DELTA)
     bound = design.certified_bound(V0)
     assert np.all(bound < DELTA)
     for i in range(3):
@@ -80,9 +80,9 @@ def test_certified_bound_is_where_the_barrier_term_reaches_V0(design_class, V0):
 
 
 def test_const_certifies_nothing():
-    assert ConstantGain(K, DELTA).certified_bound(1.0) is None
-    assert not ConstantGain(K, DELTA).constrains_error
-    assert LogBarrier(K, DELTA).constrains_error
+    assert ConstantGain(k=K, Delta=DELTA).certified_bound(1.0) is None
+    assert not ConstantGain(k=K, Delta=DELTA).constrains_error
+    assert LogBarrier(k=K, Delta=DELTA).constrains_error
 
 
 def test_bad_design_arguments():
@@ -101,7 +101,7 @@ def test_gain_past_the_bound_is_held_at_the_cap(design_class):
     """Measured |e| ≥ Δ (noise, sampling): the gain is its value at the cap
     (1 − 1e-6) Δ, finite and positive, never the formula's tan branch past
     Δ (finite again) nor the log formula's negative value."""
-    design = design_class(K, DELTA)
+    design = design_class(k=K, Delta=DELTA)
     cap = (1 - 1e-6) * DELTA
     np.testing.assert_allclose(design.cap, cap, rtol=1e-15)
     if design_class is TanBarrier:  # k (1 + tan²(π/2 (1 − ε)²)), computed here
@@ -130,7 +130,7 @@ def test_gain_past_the_bound_is_held_at_the_cap(design_class):
 @pytest.mark.parametrize("design_class", DESIGNS)
 def test_potential_gradient_is_the_unheld_gain_times_error(design_class, rng):
     """V̇'s barrier term uses the gradient of the potential, unheld."""
-    design = design_class(K, DELTA)
+    design = design_class(k=K, Delta=DELTA)
     for _ in range(20):
         e = rng.uniform(-0.95, 0.95, 3) * DELTA
         np.testing.assert_allclose(
@@ -143,7 +143,7 @@ def test_potential_gradient_is_the_unheld_gain_times_error(design_class, rng):
 
 
 def test_const_has_no_cap():
-    const = ConstantGain(K, DELTA)
+    const = ConstantGain(k=K, Delta=DELTA)
     assert np.all(np.isinf(const.cap))
     assert not np.any(const.held_at_cap(10 * DELTA))
     np.testing.assert_allclose(const.gain(10 * DELTA), K)
@@ -153,7 +153,7 @@ def test_const_has_no_cap():
 def test_potential_of_rows_is_each_rows_potential(design_class, rng):
     """Rows of samples (N, n) give one barrier term per row, as one sample does;
     the hand-computed sum of the per-joint terms for the log design."""
-    design = design_class(K, DELTA)
+    design = design_class(k=K, Delta=DELTA)
     e = rng.uniform(-0.95, 0.95, (50, 3)) * DELTA
     rows = design.potential(e)
     assert rows.shape == (50,)
@@ -165,3 +165,11 @@ def test_potential_of_rows_is_each_rows_potential(design_class, rng):
             for i in range(3)
         )
         np.testing.assert_allclose(rows, by_hand, rtol=1e-13)
+
+
+@pytest.mark.parametrize("design_class", [LogBarrier, TanBarrier, ConstantGain])
+def test_k_and_delta_are_given_by_name(design_class):
+    """Swapped, k and Δ of the same shape would make a design that runs."""
+    with pytest.raises(TypeError):
+        design_class(K, DELTA)
+    np.testing.assert_array_equal(design_class(Delta=DELTA, k=K).k, K)

@@ -166,6 +166,6 @@ def test_a_design_whose_potential_sums_every_axis_gets_one_term_per_sample():
     prepared, duration = scenario("paper", "", 0.3)
     _, shipped = simulate_design(prepared, "tan", duration)
     tan = prepared.designs["tan"]
-    prepared.designs["tan"] = SummingTan(tan.k, tan.Delta)
+    prepared.designs["tan"] = SummingTan(k=tan.k, Delta=tan.Delta)
     _, summing = simulate_design(prepared, "tan", duration)
     np.testing.assert_allclose(summing.V, shipped.V, rtol=1e-13)

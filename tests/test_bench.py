@@ -282,3 +282,15 @@ def test_python_floor_holds_the_initial_pose(arm):
     assert isinstance(floor, PythonFloorController)
     context = floor.GetMyContextFromRoot(simulator.get_context())
     assert floor.GetOutputPort("generalized_force").Eval(context).shape == zero.shape
+
+
+def test_an_unwritable_json_path_is_refused_before_measuring(tmp_path):
+    done = subprocess.run(
+        [sys.executable, "-m", "blf_drake.bench", "--quick", "--json", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2
+    assert f"--json {tmp_path}: is a folder, not a file" in done.stderr
+    assert done.stdout == ""  # nothing was measured

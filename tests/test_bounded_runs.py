@@ -18,6 +18,7 @@ from blf_drake.scenario import (
     ScenarioError,
     build_loop,
     find_scenario,
+    load_scenario,
     parse_scenario,
     prepare,
     run_design,
@@ -327,3 +328,16 @@ def test_error_controlled_runs_log_every_millisecond():
     prepared = prepare(parse_scenario(scenario("simulator: {max_step_size: 0.01}\n")))
     assert not prepared.integrator.fixed_step
     assert prepared.integrator.log_period == integrators.LOG_PERIOD == 1e-3
+
+
+def test_a_run_shorter_than_the_log_period_is_one_line(capsys):
+    from blf_drake.cli.main import main
+
+    assert main(["run", "paper", "--duration", "0.0005"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "duration = 0.0005 s: shorter than the log period 0.001 s" in err
+    s = load_scenario("paper")
+    s.duration = 0.0005
+    with pytest.raises(ScenarioError, match=r"shorter than the log period"):
+        prepare(s)

@@ -54,8 +54,8 @@ R = np.array([0.0, -0.1])
 @pytest.mark.parametrize(
     "design, Ke",
     [
-        (TanBarrier([1.0, 1.0], DELTA), 4 - 2 * np.sqrt(2)),
-        (LogBarrier([0.01, 0.01], DELTA), 4 / 3),
+        (TanBarrier(k=[1.0, 1.0], Delta=DELTA), 4 - 2 * np.sqrt(2)),
+        (LogBarrier(k=[0.01, 0.01], Delta=DELTA), 4 / 3),
     ],
 )
 def test_torque_and_adaptation_at_fixed_inputs(two_link_plant, design, Ke):
@@ -84,7 +84,7 @@ def test_torque_and_adaptation_at_fixed_inputs(two_link_plant, design, Ke):
 
 def test_rho_grows_with_the_error_norm(two_link_plant):
     """ρ1(s) = 1 + 10 s at s = ‖e‖ = 0.05√2: kn ρ1² + ρ2 = 0.25 (1 + 0.5√2)² + 6."""
-    design = TanBarrier([1.0, 1.0], DELTA)
+    design = TanBarrier(k=[1.0, 1.0], Delta=DELTA)
     controller = make_controller(two_link_plant, design, rho1=(1.0, 10.0))
     tau = controller.GetOutputPort("generalized_force").Eval(
         fixed_context(controller, **INPUTS)
@@ -96,7 +96,7 @@ def test_rho_grows_with_the_error_norm(two_link_plant):
 
 def test_lyapunov_value_at_fixed_inputs(two_link_plant):
     """V = ½ rᵀ M(q) r + Σ (k Δ²/π) tan(π/8) + ½ θ̃ᵀ Γ⁻¹ θ̃, M from the paper."""
-    design = TanBarrier([1.0, 1.0], DELTA)
+    design = TanBarrier(k=[1.0, 1.0], Delta=DELTA)
     controller = make_controller(two_link_plant, design)
     context = fixed_context(controller, **INPUTS)
     c2 = np.cos(0.05)
@@ -115,7 +115,7 @@ def test_lyapunov_value_at_fixed_inputs(two_link_plant):
 
 def test_initial_estimate_is_the_state(two_link_plant):
     controller = make_controller(
-        two_link_plant, TanBarrier([1, 1], DELTA), theta_hat0=0.5 * THETA
+        two_link_plant, TanBarrier(k=[1, 1], Delta=DELTA), theta_hat0=0.5 * THETA
     )
     context = controller.CreateDefaultContext()
     np.testing.assert_allclose(
@@ -129,7 +129,7 @@ def test_sizes_are_checked(two_link_plant):
         ConstrainedAdaptiveController(
             two_link_plant,
             TwoLinkPaperRegressor(two_link_plant),
-            TanBarrier([1, 1], DELTA),
+            TanBarrier(k=[1, 1], Delta=DELTA),
             ControlGains([2, 2], [1, 1], [1, 1], 0.25, (1, 0), (1, 0)),
             np.zeros(5),
         )
@@ -162,7 +162,7 @@ def test_torque_and_rate_equal_the_law_written_out(two_link_plant, design, mode,
     gains = ControlGains(
         [2.0, 3.0], [1.0, 2.0], [5.0, 1.0, 1.0, 5.0, 1.0], 0.25, rho1, (6.0, 0.5)
     )
-    gain_design = design([1.0, 0.5], DELTA)
+    gain_design = design(k=[1.0, 0.5], Delta=DELTA)
     trajectory = SineRamp([0.7, 1.2], 1.0, 0.3)
     table = (
         DesiredRegressorTable(regressor, trajectory, 2.0) if mode == "table" else None

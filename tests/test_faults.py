@@ -532,3 +532,28 @@ def test_noise_and_a_payload_replay_every_segment_at_its_samples():
         np.testing.assert_allclose(simpson(Vdot, t), V[-1] - V[0], rtol=1e-2)
     report = report_design(prepared, result)
     assert report["barrier_domain_samples"] is not None
+
+
+@pytest.mark.parametrize(
+    ("drive", "message"),
+    [
+        (
+            '<drake:rotor_inertia value="-6.0e-5"/><drake:gear_ratio value="100"/>',
+            "has a negative rotor inertia -6e-05",
+        ),
+        (
+            '<drake:rotor_inertia value="6.0e-5"/><drake:gear_ratio value="0"/>',
+            "but gear ratio 0, so no reflected inertia",
+        ),
+    ],
+)
+def test_a_drive_written_wrong_is_refused(tmp_path, driven_scenario, drive, message):
+    from blf_drake.scenario import ScenarioError, parse_scenario
+
+    good = '<drake:rotor_inertia value="6.0e-5"/><drake:gear_ratio value="100"/>'
+    assert good in DRIVEN_ARM_URDF
+    model = tmp_path / "driven_arm.urdf"
+    model.write_text(DRIVEN_ARM_URDF.replace(good, drive, 1))
+    text = driven_scenario.replace(driven_scenario.splitlines()[0], f"arm: {model}")
+    with pytest.raises(ScenarioError, match=message):
+        prepare(parse_scenario(text))

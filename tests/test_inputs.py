@@ -13,6 +13,7 @@ import types
 import typing
 from pathlib import Path
 
+import numpy as np
 import pytest
 from pydrake.systems.analysis import GetIntegrationSchemes
 
@@ -420,3 +421,69 @@ def test_refused_as_a_process(tmp_path, content, expected):
     assert done.returncode == 2 and done.stdout == ""
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and expected in lines[0], done.stderr
+
+
+def test_a_bound_in_degrees_or_wider_than_the_joint_is_refused():
+    scenario = load_scenario("paper")
+    scenario.controller.Delta = [5.73, 5.73]
+    with pytest.raises(ScenarioError, match=r"Delta\[0\] = 5.73 rad .* degrees"):
+        prepare(scenario)
+    # The Panda's joint 4 travels less than π: a Δ between the two is refused.
+    scenario = load_scenario("panda")
+    plant = prepare(scenario).plant
+    travel = plant.GetPositionUpperLimits() - plant.GetPositionLowerLimits()
+    assert travel[3] < np.pi
+    scenario.controller.Delta[3] = 0.5 * (travel[3] + np.pi)
+    with pytest.raises(ScenarioError, match=r"Delta\[3\] = .* wider than the travel"):
+        prepare(scenario)
+
+
+def test_alias_bombs_and_deep_nesting_are_refused_in_seconds(tmp_path):
+    levels = ["a: &a [x, x, x, x, x, x, x, x, x, x]"]
+    for i, name in enumerate("bcdefghi"):
+        prev = "abcdefghi"[i]
+        levels.append(f"{name}: &{name} [{', '.join([f'*{prev}'] * 10)}]")
+    with pytest.raises(ScenarioError, match=r"aliases expand to more than 1000000"):
+        parse_scenario("\n".join(levels))
+    with pytest.raises(ScenarioError, match=r"nested deeper than 64 levels"):
+        parse_scenario("a: " + "[" * 100 + "]" * 100)
+    with pytest.raises(ScenarioError, match=r"nested deeper than it can be read"):
+        parse_scenario("a: " + "[" * 5000 + "]" * 5000)
+    # Anchors a scenario may use are fine.
+    text = find_scenario("paper").read_text().replace(
+        "    tan: {k: [1.0, 1.0]}", "    tan: &tan {k: [1.0, 1.0]}\n    const: *tan"
+    ).replace("    const: {k: [1.0, 1.0]}\n", "")
+    assert parse_scenario(text).controller.designs["const"].k == [1.0, 1.0]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["sweep", "paper", "--runs", "2", "--seed", "-1"], "--seed = -1: must be"),
+        (["sweep", "paper", "--runs", "1000000000"], "--runs = 1000000000: must"),
+        (["sweep", "paper", "--runs", "2", "--workers", "10000"], "--workers = 10000"),
+        (["run", "paper", "--json", "{out}", "--plots", "{out}"], "both name"),
+        (["run", "{scenario}", "--json", "{scenario}"], "is the scenario file"),
+        (["design", "{scenario}", "--write", "{scenario}"], "is the scenario file"),
+    ],
+)
+def test_outputs_and_sweep_sizes_refused_first(argv, message, tmp_path, capsys):
+    scenario = tmp_path / "mine.yaml"
+    scenario.write_text(find_scenario("paper").read_text())
+    before = scenario.read_text()
+    argv = [a.format(out=tmp_path / "out", scenario=scenario) for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err
+    assert scenario.read_text() == before
+
+
+def test_run_json_onto_a_sweep_file_is_refused(tmp_path, capsys):
+    records = tmp_path / "runs.jsonl"
+    assert main(["sweep", "paper", "--runs", "1", "--duration", "0.05",
+                 "--designs", "tan", "--json", str(records)]) == 0
+    before = records.read_text()
+    capsys.readouterr()
+    assert main(["run", "paper", "--duration", "0.05", "--json", str(records)]) == 2
+    assert "is a sweep's records file" in capsys.readouterr().err
+    assert records.read_text() == before

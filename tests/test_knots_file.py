@@ -50,3 +50,29 @@ def test_comments_and_blank_lines_are_skipped(tmp_path):
     trajectory = prepare(load_scenario(path)).trajectory
     np.testing.assert_allclose(trajectory.Eval(0.0)[0], [0.0, 0.0], atol=1e-15)
     np.testing.assert_allclose(trajectory.Eval(1.0)[0], [0.01, -0.01], atol=1e-15)
+
+
+def test_a_device_or_a_huge_knots_file_is_refused(tmp_path, capsys):
+    from blf_drake.scenario.parts import MAX_KNOTS_FILE_BYTES
+
+    big = tmp_path / "big.csv"
+    big.write_text("0, 0, 0\n" * (MAX_KNOTS_FILE_BYTES // 8 + 1))
+    for name, message in (("/dev/zero", "not a regular file"), (str(big), "bytes")):
+        text = PAPER.replace(
+            TRAJECTORY,
+            f"trajectory: {{kind: piecewise_polynomial, knots_file: {name}}}",
+        )
+        path = tmp_path / "s.yaml"
+        path.write_text(text)
+        assert main(["run", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err
+
+
+def test_knots_given_to_a_sine_ramp_are_refused():
+    from blf_drake.scenario import ScenarioError
+
+    s = load_scenario("paper")
+    s.trajectory.knots_file = "knots.csv"
+    with pytest.raises(ScenarioError, match=r"trajectory.knots_file: a sine_ramp"):
+        prepare(s)

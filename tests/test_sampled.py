@@ -183,7 +183,7 @@ def test_largest_period_brackets_a_real_failure(compare):
 
 def test_max_period_command_line(tmp_path, capsys):
     path = tmp_path / "period.json"
-    argv = ["max-period", "compare", "--designs", "idc_exact", "--duration", "0.5"]
+    argv = ["max-period", "compare", "--designs", "idc_exact", "--duration", "1.5"]
     argv += ["--start", "0.05", "--limit", "0.4", "--rel-tol", "0.5"]
     assert main([*argv, "--json", str(path)]) == 0
     out = capsys.readouterr().out
@@ -202,9 +202,18 @@ def test_max_period_command_line(tmp_path, capsys):
                 "--designs",
                 "idc_exact",
                 "--duration",
-                "0.1",
+                "0.8",
             ]
         )
         == 2
     )
     assert "has no Lyapunov function" in capsys.readouterr().err
+    # A run shorter than 3 of the periods tried, and a tolerance no bracket
+    # of doubles reaches, are refused before anything runs.
+    short = ["max-period", "compare", "--designs", "tan", "--duration", "0.05"]
+    assert main(short) == 2
+    assert "--limit = 0.256 s: a run of 0.05 s holds fewer than 3" in (
+        capsys.readouterr().err
+    )
+    assert main(["max-period", "compare", "--rel-tol", "1e-300"]) == 2
+    assert "--rel-tol = 1e-300: must be >= 1e-06" in capsys.readouterr().err

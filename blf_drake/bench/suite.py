@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 from blf_drake.bench.analysis import bench_analysis
@@ -301,9 +302,25 @@ def main(argv: list[str] | None = None) -> int:
         help="also the hardware loop against sim-robot --realtime over udpm://",
     )
     args = parser.parse_args(argv)
+    if args.json is not None:  # refused before the minutes of measuring
+        problem = _unwritable(args.json)
+        if problem:
+            parser.exit(2, f"{parser.prog}: error: --json {args.json}: {problem}\n")
     report = run(quick=args.quick, scaling=args.scaling, hardware=args.hardware)
     print(format_report(report))
     if args.json is not None:
         args.json.write_text(json.dumps(report, indent=2) + "\n")
     return 0
 
+
+
+def _unwritable(path: Path) -> str:
+    """Why the report could not be written at ``path`` ("" if it could)."""
+    if path.is_dir():
+        return "is a folder, not a file"
+    folder = next((p for p in path.absolute().parents if p.exists()), None)
+    if folder is None or not folder.is_dir():
+        return f"{folder} is not a folder"
+    if not os.access(folder if not path.exists() else path, os.W_OK):
+        return "not writable"
+    return ""

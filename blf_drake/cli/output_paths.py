@@ -40,21 +40,54 @@ def check_output_path(path: Path | None, option: str, folder: bool = False) -> N
 
 
 def check_outputs(args: argparse.Namespace) -> None:
-    """Every output path of the command (:func:`check_output_path`)."""
-    check_output_path(args.json, "--json")
-    check_output_path(getattr(args, "plots", None), "--plots", folder=True)
-    html = getattr(args, "html", None)
-    check_output_path(html, "--html")
-    if (
-        html is not None
-        and args.json is not None
-        and html.absolute() == args.json.absolute()
-    ):
-        raise ScenarioError(f"--json and --html both name {html}")
-    write = getattr(args, "write", None)
-    check_output_path(write, "--write")
-    if write is not None and args.json is not None:
-        if write.absolute() == args.json.absolute():
-            raise ScenarioError(f"--write and --json both name {write}")
+    """Every output path of the command (:func:`check_output_path`): each
+    writable, no two options naming one path, none naming the scenario file
+    the command reads (the report would replace it)."""
+    outputs = {
+        option: getattr(args, name, None)
+        for option, name in (
+            ("--json", "json"),
+            ("--plots", "plots"),
+            ("--html", "html"),
+            ("--write", "write"),
+            ("--log", "log"),
+        )
+    }
+    for option, path in outputs.items():
+        check_output_path(path, option, folder=option == "--plots")
+    given = [(option, path) for option, path in outputs.items() if path is not None]
+    for i, (option, path) in enumerate(given):
+        for other, other_path in given[i + 1 :]:
+            if path.absolute() == other_path.absolute():
+                raise ScenarioError(f"{option} and {other} both name {path}")
+    scenario = getattr(args, "scenario", None)
+    if scenario is not None and Path(scenario).is_file():
+        source = Path(scenario).absolute()
+        for option, path in given:
+            if path.absolute() == source:
+                raise ScenarioError(
+                    f"{option} {path}: is the scenario file this command reads "
+                    "(writing there would replace it)"
+                )
+    json_path = outputs["--json"]
+    if getattr(args, "command", None) != "sweep" and _is_sweep_file(json_path):
+        raise ScenarioError(
+            f"--json {json_path}: is a sweep's records file (writing there would "
+            "replace its runs)"
+        )
+    html = outputs["--html"]
     if getattr(args, "html_design", None) and html is None:
         raise ScenarioError("--html-design: give --html too (the file to record to)")
+
+
+def _is_sweep_file(path: Path | None) -> bool:
+    """Whether ``path`` is a sweep's JSON lines file (its first line the
+    header ``{"sweep": ...}``, :mod:`blf_drake.sweep.records`)."""
+    if path is None or not path.is_file():
+        return False
+    try:
+        with path.open("rb") as file:
+            head = file.read(64).lstrip()
+    except OSError:
+        return False
+    return head.startswith(b'{"sweep"')

@@ -14,6 +14,7 @@ from concurrent.futures import ProcessPoolExecutor
 from blf_drake.cli.run_command import exit_status, load_scenario_args
 from blf_drake.outputs.tables import format_period_table
 from blf_drake.scenario import ScenarioError, prepare
+from blf_drake.sweep.period_search import check_search
 
 
 def _period_label(period: float) -> str:
@@ -57,11 +58,13 @@ def max_period(args: argparse.Namespace) -> int:
                 f"--designs: '{name}' is not a design of scenario {scenario.name} "
                 f"({', '.join(prepared.design_names)})"
             )
-    if not (0 < args.start <= args.limit) or not args.rel_tol > 0:
-        raise ScenarioError(
-            f"--start = {args.start}, --limit = {args.limit}, --rel-tol = "
-            f"{args.rel_tol}: need 0 < start <= limit and rel-tol > 0"
-        )
+    check_search(
+        args.start,
+        args.limit,
+        args.rel_tol,
+        scenario.duration,
+        ("--start", "--limit", "--rel-tol", "--duration"),
+    )
     if args.workers < 1:
         raise ScenarioError(f"--workers = {args.workers}: must be >= 1")
     print(

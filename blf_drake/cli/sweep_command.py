@@ -7,12 +7,18 @@ summary per design.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from blf_drake.cli.arguments import EXIT_FAILED, PROG
 from blf_drake.cli.run_command import barrier_designs, exit_status, load_scenario_args
 from blf_drake.outputs.tables import format_sweep_table
 from blf_drake.scenario import ScenarioError
+
+#: The most runs one sweep takes (its task list and records live in memory).
+MAX_RUNS = 1_000_000
+#: The most local worker processes per core (each holds a prepared arm).
+MAX_WORKERS_PER_CORE = 8
 
 
 def sweep(args: argparse.Namespace) -> int:
@@ -22,10 +28,17 @@ def sweep(args: argparse.Namespace) -> int:
     from blf_drake.sweep.monte_carlo import SweepIncompleteError, run_sweep
     from blf_drake.sweep.summary import claim_lines, summarize
 
-    if args.runs < 1:
-        raise ScenarioError(f"--runs = {args.runs}: must be >= 1")
-    if args.workers < 1:
-        raise ScenarioError(f"--workers = {args.workers}: must be >= 1")
+    if not 1 <= args.runs <= MAX_RUNS:
+        raise ScenarioError(f"--runs = {args.runs}: must be in [1, {MAX_RUNS}]")
+    if args.seed < 0:
+        raise ScenarioError(f"--seed = {args.seed}: must be >= 0")
+    most = MAX_WORKERS_PER_CORE * (os.cpu_count() or 1)
+    if not 1 <= args.workers <= most:
+        raise ScenarioError(
+            f"--workers = {args.workers}: must be in [1, {most}] "
+            f"({MAX_WORKERS_PER_CORE} per core of the {os.cpu_count()} here; a "
+            "cluster's workers are --scheduler's)"
+        )
     if args.run_timeout is not None and not args.run_timeout > 0:
         raise ScenarioError(f"--run-timeout = {args.run_timeout}: must be > 0")
     pool = None

@@ -66,8 +66,8 @@ def least_kn(c: float, margin: float) -> float:
 
 def design_with_gain(design: GainDesign, Ke0: np.ndarray) -> GainDesign:
     """The design of the same kind and Δ with Ke(0) = ``Ke0`` (Ke is linear in k)."""
-    unit = type(design)(np.ones_like(design.k), design.Delta).gain_at_zero()
-    return type(design)(Ke0 / unit, design.Delta)
+    unit = type(design)(k=np.ones_like(design.k), Delta=design.Delta).gain_at_zero()
+    return type(design)(k=Ke0 / unit, Delta=design.Delta)
 
 
 class GainSearch:

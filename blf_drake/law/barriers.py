@@ -49,7 +49,9 @@ class GainDesign(ABC):
     #: Whether the design keeps |e_i| < Δ_i (a barrier design).
     constrains_error: bool = True
 
-    def __init__(self, k: np.ndarray, Delta: np.ndarray):
+    def __init__(self, *, k: np.ndarray, Delta: np.ndarray):
+        # Keyword-only: k and Δ have the same shape, and swapped they would
+        # make a design that runs.
         self.k = np.asarray(k, dtype=float).copy()
         self.Delta = np.asarray(Delta, dtype=float).copy()
         if self.k.shape != self.Delta.shape or self.k.ndim != 1:
@@ -126,8 +128,8 @@ class TanBarrier(GainDesign):
 
     name = "tan"
 
-    def __init__(self, k: np.ndarray, Delta: np.ndarray):
-        super().__init__(k, Delta)
+    def __init__(self, *, k: np.ndarray, Delta: np.ndarray):
+        super().__init__(k=k, Delta=Delta)
         self._half_pi_over_Delta2 = 0.5 * np.pi / self.Delta**2  # per call, hot
 
     def gain_formula(self, e2: np.ndarray) -> np.ndarray:
@@ -173,7 +175,7 @@ def make_gain_design(name: str, k: np.ndarray, Delta: np.ndarray) -> GainDesign:
         raise ValueError(
             f"unknown design '{name}'; choose one of {sorted(GAIN_DESIGNS)}"
         )
-    return GAIN_DESIGNS[name](k, Delta)
+    return GAIN_DESIGNS[name](k=k, Delta=Delta)
 
 
 def _joint_sum(terms: np.ndarray) -> float | np.ndarray:

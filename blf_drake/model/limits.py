@@ -76,6 +76,30 @@ def check_initial_position(plant: MultibodyPlant, q0: np.ndarray) -> None:
         )
 
 
+def check_error_bounds(plant: MultibodyPlant, Delta: np.ndarray) -> None:
+    """Refuses a bound Δ_i that no error of the joint can approach: π or
+    more on a revolute joint (a Δ given in degrees, most likely), or wider
+    than the joint's travel between its position limits."""
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    names, units = velocity_joint_names(plant), joint_units(plant)
+    for i, bound in enumerate(Delta):
+        unit = units[i][0]
+        if unit == "rad" and bound >= np.pi:
+            raise ValueError(
+                f"controller.Delta[{i}] = {bound:g} rad on revolute joint "
+                f"'{names[i]}': at least π, which no tracking error needs (did "
+                f"you give degrees? {bound:g}° is {np.radians(bound):.4g} rad)"
+            )
+        travel = upper[i] - lower[i]
+        if np.isfinite(travel) and bound > travel:
+            hint = " (degrees?)" if unit == "rad" else ""
+            raise ValueError(
+                f"controller.Delta[{i}] = {bound:g} {unit}: wider than the travel "
+                f"{travel:.4g} {unit} of joint '{names[i]}' (its limits "
+                f"[{lower[i]:.4g}, {upper[i]:.4g}]){hint}"
+            )
+
+
 def check_trajectory_limits(
     plant: MultibodyPlant, trajectory: DesiredTrajectory, duration: float
 ) -> None:

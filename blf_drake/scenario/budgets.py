@@ -78,6 +78,12 @@ def check_scenario_budgets(
     n = plant.num_velocities()
     gain_designs = [d for d in s.controller.designs if d in GAIN_DESIGNS]
     log_period = integrator.log_period
+    if duration < log_period:
+        raise ScenarioError(
+            f"{where} s: shorter than the log period {log_period:g} s (the logs "
+            f"and the Yd table sample every {log_period:g} s): give at least "
+            f"{log_period:g} s"
+        )
     samples = math.floor(duration / log_period + 1e-9) + 1
     values = log_values(plant, p, analysis=bool(gain_designs))
     log_mb = samples * values * 8 / _MEGABYTE

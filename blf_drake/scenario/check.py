@@ -99,6 +99,7 @@ def prepare(
     checked(limits.check_initial_position, plant, q0)
     checked(limits.check_trajectory_limits, plant, trajectory, s.duration)
     Delta = vector("controller.Delta", c.Delta, n)
+    checked(limits.check_error_bounds, plant, Delta)
     check_accuracy(integrator, Delta)
     Gamma = vector("controller.Gamma", c.Gamma, p if len(c.Gamma) != 1 else 1)
     alpha = vector("controller.alpha", c.alpha, n)

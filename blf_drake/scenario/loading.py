@@ -112,6 +112,11 @@ def _check_yaml(text: str) -> None:
     """
     try:
         root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except RecursionError:
+        raise ScenarioError(
+            "scenario is not valid YAML: nested deeper than it can be read "
+            f"(a scenario needs {MAX_DEPTH} levels at most)"
+        ) from None
     except yaml.MarkedYAMLError as error:
         raise ScenarioError(
             f"scenario is not valid YAML: {_yaml_problem(error)}"
@@ -125,7 +130,53 @@ def _check_yaml(text: str) -> None:
             first += f" at line {line}, column {column}"
         raise ScenarioError(f"scenario is not valid YAML: {first}") from None
     if root is not None:
+        _check_size(root)
         _check_duplicate_keys(root, "", set())
+
+
+#: The most YAML nodes a scenario may expand to (its aliases counted where
+#: they stand) and the deepest nesting: far above any real scenario, far
+#: below what an alias bomb (a few lines, 10^9 nodes) asks for.
+MAX_NODES = 1_000_000
+MAX_DEPTH = 64
+
+
+def _check_size(root: yaml.Node) -> None:
+    """Refuses YAML whose aliases expand past :data:`MAX_NODES` nodes, or
+    nested deeper than :data:`MAX_DEPTH`, before anything expands it."""
+    expanded: dict[int, int] = {}
+    # Post-order without recursion: (node, depth, children counted yet).
+    stack = [(root, 1, False)]
+    while stack:
+        node, depth, done = stack.pop()
+        if depth > MAX_DEPTH:
+            raise ScenarioError(
+                f"scenario: YAML nested deeper than {MAX_DEPTH} levels (at line "
+                f"{node.start_mark.line + 1})"
+            )
+        if id(node) in expanded:
+            continue
+        if isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        elif isinstance(node, yaml.SequenceNode):
+            children = list(node.value)
+        else:
+            expanded[id(node)] = 1
+            continue
+        if not done:
+            stack.append((node, depth, True))
+            stack.extend(
+                (c, depth + 1, False) for c in children if id(c) not in expanded
+            )
+            continue
+        total = 1 + sum(expanded[id(c)] for c in children)
+        if total > MAX_NODES:
+            raise ScenarioError(
+                f"scenario: its YAML aliases expand to more than {MAX_NODES} values "
+                f"(at line {node.start_mark.line + 1}): an alias bomb, or a file "
+                "no scenario needs"
+            )
+        expanded[id(node)] = total
 
 
 def _yaml_problem(error: yaml.MarkedYAMLError) -> str:

@@ -188,6 +188,11 @@ def prepare_baselines(
     return result, notes
 
 
+#: The largest knots file read (about 100,000 rows of a 7-dof arm): a
+#: device such as /dev/zero, or a file of millions of rows, is refused.
+MAX_KNOTS_FILE_BYTES = 16 * 2**20
+
+
 def _read_knots_file(t: TrajectoryConfig, folder: str, n: int) -> TrajectoryConfig:
     """``t`` with its times and knots read from ``t.knots_file``: rows
     ``t, q_1, …, q_n``, ``#`` starts a comment. Errors name the file's line."""
@@ -198,6 +203,13 @@ def _read_knots_file(t: TrajectoryConfig, folder: str, n: int) -> TrajectoryConf
             f"{where}: give either a knots file or times and knots, not both"
         )
     try:
+        if path.is_file() and path.stat().st_size > MAX_KNOTS_FILE_BYTES:
+            raise ScenarioError(
+                f"{where}: {path} has {path.stat().st_size} bytes, more than the "
+                f"{MAX_KNOTS_FILE_BYTES} a knots file may have"
+            )
+        if path.exists() and not path.is_file():
+            raise ScenarioError(f"{where}: {path} is not a regular file")
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         reason = str(error).strip().splitlines()[0]
@@ -237,6 +249,12 @@ def make_trajectory(
     t: TrajectoryConfig, n: int, vector, duration: float, folder: str = "."
 ):
     if t.kind == "sine_ramp":
+        ignored = [key for key in ("times", "knots", "knots_file") if getattr(t, key)]
+        if ignored:
+            raise ScenarioError(
+                f"trajectory.{ignored[0]}: a sine_ramp has none (it would be "
+                "ignored); use kind: piecewise_polynomial for knots"
+            )
         amplitude = vector("trajectory.amplitude", t.amplitude, n, positive=False)
         frequency = vector(
             "trajectory.frequency",

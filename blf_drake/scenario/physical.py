@@ -65,6 +65,20 @@ def make_plant(source: ArmSource) -> MultibodyPlant:
                 f"{field}: body '{body.name()}' has a non-physical mass "
                 f"{body.default_mass():g} or inertia"
             )
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        rotor, gear = actuator.default_rotor_inertia(), actuator.default_gear_ratio()
+        if rotor < 0:
+            raise ScenarioError(
+                f"{field}: actuator '{actuator.name()}' has a negative rotor "
+                f"inertia {rotor:g} kg·m²"
+            )
+        if rotor > 0 and gear == 0:
+            raise ScenarioError(
+                f"{field}: actuator '{actuator.name()}' has rotor inertia {rotor:g} "
+                "kg·m² but gear ratio 0, so no reflected inertia (a drive written "
+                "wrong? Drake reads rotor_inertia · gear_ratio²)"
+            )
     return plant
 
 

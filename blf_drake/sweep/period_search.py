@@ -138,6 +138,47 @@ def run_with_period(
     return "ok" if holds else "lyapunov_violated"
 
 
+#: A run must hold at least this many samples of the largest period tried
+#: (a period near the run's length says nothing of the law).
+MIN_PERIODS_PER_RUN = 3
+#: The narrowest relative bracket: a bracket of two adjacent doubles (1e-16)
+#: never narrows, so a smaller tolerance would search for ever.
+MIN_REL_TOL = 1e-6
+
+
+def check_search(
+    start: float, limit: float, rel_tol: float, duration: float, names=None
+) -> None:
+    """Refuses (ScenarioError) a search that cannot mean anything: periods
+    not 0 < start ≤ limit, a tolerance below :data:`MIN_REL_TOL`, and a run
+    shorter than :data:`MIN_PERIODS_PER_RUN` of the largest period tried
+    (a period longer than the run says nothing of the law). ``names``: how
+    the caller calls (start, limit, rel_tol, duration)."""
+    start_name, limit_name, tol_name, duration_name = names or (
+        "start",
+        "limit",
+        "rel_tol",
+        "duration",
+    )
+    if not (0 < start <= limit):
+        raise ScenarioError(
+            f"{start_name} = {start}, {limit_name} = {limit}: need 0 < "
+            f"{start_name} <= {limit_name}"
+        )
+    if not rel_tol >= MIN_REL_TOL:
+        raise ScenarioError(
+            f"{tol_name} = {rel_tol}: must be >= {MIN_REL_TOL:g} (a bracket of "
+            "two adjacent doubles never narrows further)"
+        )
+    if duration < MIN_PERIODS_PER_RUN * limit:
+        raise ScenarioError(
+            f"{limit_name} = {limit:g} s: a run of {duration:g} s holds fewer "
+            f"than {MIN_PERIODS_PER_RUN} of its samples; give {limit_name} <= "
+            f"{duration / MIN_PERIODS_PER_RUN:g} s or {duration_name} >= "
+            f"{MIN_PERIODS_PER_RUN * limit:g} s"
+        )
+
+
 def largest_sample_period(
     prepared: PreparedScenario,
     design: str,
@@ -156,6 +197,7 @@ def largest_sample_period(
     ``progress(design, T, status)`` is called after every run.
     """
     duration = prepared.scenario.duration if duration is None else duration
+    check_search(start, limit, rel_tol, duration)
     trials: list[tuple[float, str]] = []
 
     def run(period: float) -> bool:
