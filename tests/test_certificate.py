@@ -395,3 +395,63 @@ def test_directives_arm_gets_the_certificate_of_its_file():
     b = certify_scenario(prepare(by_directives))["tan"]
     assert a.V0_bound == pytest.approx(b.V0_bound, rel=1e-9)
     np.testing.assert_allclose(a.e_bound, b.e_bound, rtol=1e-9)
+
+
+def test_design_scales_gamma_to_shrink_the_a_priori_bound(tmp_path, monkeypatch):
+    """Γ × γ divides the parameter term's bound by γ (homogeneous), and the
+    designer takes the largest γ whose loop RK2 still steps at twice the
+    run's largest step: the a-priori bound of the written scenario is the
+    one predicted, and below the bound at γ = 1."""
+    from blf_drake.design import adaptation, linearization
+    from blf_drake.design import gains as design
+    from blf_drake.design.scenario_file import write_scenario
+    from blf_drake.law.control_law import robust_gain
+
+    monkeypatch.setattr(design, "C_GRID", np.logspace(0.0, 3.0, 5))
+    source = tmp_path / "paper_set.yaml"
+    source.write_text(
+        find_scenario("paper").read_text().replace(
+            "theta_hat0_scale: 0.0", "theta_hat0_scale: 1.0"
+        )
+        + "\nuncertainty: {bodies: 0.2, initial_error: 0.3}\n"
+    )
+    result = design.design_gains(load_scenario(str(source)))
+    (note,) = [n for n in result.notes if n.startswith("Gamma × ")]
+    scale = float(note.split()[2])
+    assert scale > 1.0
+    Gamma = load_scenario(str(source)).controller.Gamma
+    designed = result.scenario.controller.Gamma
+    np.testing.assert_allclose(designed, scale * np.array(Gamma))
+    out = tmp_path / "designed.yaml"
+    write_scenario(result, out)
+    again = prepare(load_scenario(str(out)))
+    # The bound of the written scenario, certified afresh, is the one chosen,
+    # and the next scale tried would make RK2's stable step too short.
+    g = again.gains
+    D = linearization.damping(g.Kr, robust_gain(g, np.zeros(2)))
+    samples = linearization.loop_samples(again)
+    floor = adaptation.STEP_MARGIN * again.scenario.simulator.max_step_size
+
+    def rk2_step(samples):
+        return min(
+            linearization.rk2_max_step(
+                samples, D, again.designs[n].gain_at_zero(), g.alpha
+            )
+            for n in ("log", "tan")
+        )
+
+    assert rk2_step(samples) >= floor * (1 - 1e-9)
+    scales = adaptation.GAMMA_SCALES
+    if scale < scales[-1]:
+        following = scales[scales.index(scale) + 1] / scale
+        assert rk2_step(adaptation.scaled_samples(samples, following)) < floor
+    worst = max(
+        float(np.max(certify_scenario(again)[n].e_bound / again.Delta))
+        for n in ("log", "tan")
+    )
+    at_one = dataclasses.replace(again.gains, Gamma=again.gains.Gamma / scale)
+    base = certify_scenario(dataclasses.replace(again, gains=at_one, _certificates={}))
+    worst_at_one = max(
+        float(np.max(base[n].e_bound / again.Delta)) for n in ("log", "tan")
+    )
+    assert worst < worst_at_one

@@ -157,7 +157,7 @@ def test_sweep_command_line(tmp_path, capsys):
     assert "idc_exact" in out and "left the" in out
     assert len(path.read_text().splitlines()) == 3
     assert main(["sweep", "compare", "--runs", "0"]) == 2
-    assert "--runs = 0: must be >= 1" in capsys.readouterr().err
+    assert "--runs = 0: must be in [1, 1000000]" in capsys.readouterr().err
 
 
 def test_noise_is_a_function_of_seed_and_sample():

@@ -281,8 +281,8 @@ def test_deadline_is_disarmed_on_leaving_its_block():
 @pytest.mark.parametrize(
     "extra, expected",
     [
-        (["--runs", "0"], "--runs = 0: must be >= 1"),
-        (["--runs", "2", "--workers", "0"], "--workers = 0: must be >= 1"),
+        (["--runs", "0"], "--runs = 0: must be in [1, 1000000]"),
+        (["--runs", "2", "--workers", "0"], "--workers = 0: must be in [1, "),
         (["--runs", "2", "--scheduler", "somewhere"], "--scheduler somewhere: give"),
         (["--runs", "2", "--scheduler", "local:0"], "local:W needs a whole number"),
         (["--runs", "2", "--scheduler", "local:two"], "local:W needs a whole number"),

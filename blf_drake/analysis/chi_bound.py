@@ -80,19 +80,37 @@ def estimate_rho(
     margin: float = 1.5,
     num_samples: int = 2000,
     seed: int = 0,
+    arms: Sequence[Context] | None = None,
 ) -> RhoEstimate:
     """Constant ρ1, ρ2 with ‖χ‖ ≤ ρ1 ‖e‖ + ρ2 ‖r‖ over the sampled region.
 
     Among the (ρ1, ρ2) that cover every sample, the one minimizing
     kn ρ1² + ρ2 (a convex problem in ρ1: ρ2(ρ1) = max_j (‖χ_j‖ − ρ1 ‖e_j‖)/‖r_j‖
     is a maximum of affine functions) is scaled by ``margin`` ≥ 1. The
-    worst ratio is then measured on as many fresh samples.
+    worst ratio is then measured on as many fresh samples. χ is that of the
+    plant's default parameters, or with ``arms`` (contexts of the plant: a
+    set of arms) of each arm in turn, the samples shared among them.
     """
     rng = np.random.default_rng(seed)
     dynamics = BatchedInverseDynamics(plant)  # the plant's default parameters
-    e, r, chi = _sample_region(
-        dynamics, trajectory, Delta, alpha, r_max, duration, num_samples, rng
-    )
+
+    def sample():
+        if not arms:
+            return _sample_region(
+                dynamics, trajectory, Delta, alpha, r_max, duration, num_samples, rng
+            )
+        count = max(num_samples // len(arms), 20)
+        parts = []
+        for context in arms:
+            dynamics.SetParameters(context)
+            parts.append(
+                _sample_region(
+                    dynamics, trajectory, Delta, alpha, r_max, duration, count, rng
+                )
+            )
+        return tuple(np.concatenate(x) for x in zip(*parts, strict=True))
+
+    e, r, chi = sample()
     a = np.linalg.norm(e, axis=1)
     b = np.linalg.norm(r, axis=1)
     c = np.linalg.norm(chi, axis=1)
@@ -115,9 +133,7 @@ def estimate_rho(
     rho1 = float(fine[int(np.argmin([cost(x) for x in fine]))])
     rho1, rho2 = margin * rho1, margin * rho2_for(rho1)
 
-    e, r, chi = _sample_region(
-        dynamics, trajectory, Delta, alpha, r_max, duration, num_samples, rng
-    )
+    e, r, chi = sample()
     some = np.any(e, axis=1) | np.any(r, axis=1)
     bound = rho1 * np.linalg.norm(e[some], axis=1) + rho2 * np.linalg.norm(
         r[some], axis=1

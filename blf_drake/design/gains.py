@@ -36,6 +36,11 @@ import numpy as np
 
 from blf_drake.analysis.chi_bound import RhoEstimate
 from blf_drake.design import linearization
+from blf_drake.design.adaptation import (
+    STEP_MARGIN,
+    choose_gamma_scale,
+    scaled_samples,
+)
 from blf_drake.design.assess import DEFAULT_MARGIN, Assessment, assess
 from blf_drake.design.linearization import LoopSamples
 from blf_drake.design.search import (
@@ -169,6 +174,20 @@ def design_gains(
     tradeoff.chosen = min(float(np.min(k * alpha)) for k in Ke0.values())
     c.kn = round_up(least_kn(tradeoff.chosen, margin))
     prepared = prepare(scenario)
+    gamma = choose_gamma_scale(prepared, samples)
+    if gamma is not None and gamma.scale > 1.0:
+        i = gamma.index()
+        c.Gamma = [gamma.scale * x for x in c.Gamma]
+        notes.append(
+            f"Gamma × {gamma.scale:g} for the uncertainty: set: the a-priori "
+            f"max |e_i|/Δ_i from {gamma.a_priori[0]:.4g} to {gamma.a_priori[i]:.4g}, "
+            f"the fastest rate from {gamma.fastest_rate[0]:.4g} to "
+            f"{gamma.fastest_rate[i]:.4g} 1/s, RK2's stable step "
+            f"{gamma.rk2_step[i] * 1e3:.3g} ms (at least {STEP_MARGIN:g} × "
+            "simulator.max_step_size)"
+        )
+        prepared = prepare(scenario)
+        samples = scaled_samples(samples, gamma.scale)
     return DesignResult(
         source=original.name or "scenario",
         scenario=scenario,

@@ -25,10 +25,13 @@ from blf_drake.scenario.schema import Scenario, ScenarioError
 
 def initial_errors(prepared: PreparedScenario) -> np.ndarray:
     """The e(0) the runs start from: every corner of ±initial_error · Δ (the
-    sweep's draws, uniform in that box), and the file's own e(0)."""
+    ``uncertainty:`` set's if the scenario has one, else the sweep's draws,
+    uniform in that box), and the file's own e(0)."""
     s = prepared.scenario
     own = prepared.trajectory.Eval(0.0)[0] - prepared.q0
-    fraction = s.sweep.initial_error
+    fraction = (
+        s.sweep.initial_error if s.uncertainty is None else s.uncertainty.initial_error
+    )
     if fraction <= 0:
         return own[None, :]
     signs = np.array(list(itertools.product((-1.0, 1.0), repeat=len(own))))

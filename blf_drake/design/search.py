@@ -29,6 +29,7 @@ from blf_drake.law.control_law import ControlGains, robust_gain
 from blf_drake.model import limits
 from blf_drake.scenario import PreparedScenario
 from blf_drake.scenario.schema import ScenarioError
+from blf_drake.scenario.uncertainty import RHO_ARMS, plant_box
 
 #: The designs whose gains are chosen (the barrier designs).
 DESIGNS = ("log", "tan")
@@ -214,6 +215,9 @@ def _estimate_rho(prepared: PreparedScenario, kn: float) -> RhoEstimate:
             s.duration,
             r_max=s.controller.rho_r_max,
             margin=s.controller.rho_margin,
+            arms=None
+            if s.uncertainty is None
+            else plant_box(prepared.plant, s.uncertainty).physical_corners(RHO_ARMS),
         )
     except (ValueError, ZeroDivisionError, FloatingPointError) as error:
         raise ScenarioError(f"rho: estimating ρ1, ρ2 failed ({error})") from None

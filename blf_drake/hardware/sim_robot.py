@@ -21,7 +21,8 @@ the first command, then advances one period per command received
 (deterministic). The driver's guards: a command within the start guard
 (0.25 s of the first status) aborts it (as the iiwa driver does); a command
 older than ``expiry`` (iiwa 50 ms by receipt time; Panda 0.1 s of the wall
-clock by its ``utime``) is dropped and the robot holds (iiwa: a PD on the
+clock by its ``utime``; in lockstep :data:`LOCKSTEP_EXPIRY`) is dropped and
+the robot holds (iiwa: a PD on the
 position where it began to hold; Panda: damping only), advancing in real
 time in either mode, counted in its report (:meth:`SimulatedRobot.Report`).
 """
@@ -49,6 +50,10 @@ from blf_drake.systems.diagram import MakeArmPlant
 START_GUARD = 0.25
 #: A command older than this is dropped and the robot holds [s].
 EXPIRY = {"iiwa": 0.05, "panda": 0.1}
+#: In ``--lockstep`` a command expires only after this long [s] of wall
+#: time: lockstep is about the arithmetic, not the deadlines, and a loaded
+#: machine may answer a status later than the real drivers' expiry.
+LOCKSTEP_EXPIRY = 2.0
 #: The holding PD of the iiwa (N·m/rad, N·m·s/rad) and the Panda's damping.
 HOLD_KP, HOLD_KD, PANDA_DAMPING = 100.0, 20.0, 10.0
 
@@ -138,6 +143,8 @@ class SimulatedRobot:
         self._decoder = CommandDecoder(robot)
         self._encoder = StatusEncoder(robot)
         self._expiry = EXPIRY[robot.name]
+        if lockstep:
+            self._expiry = max(self._expiry, LOCKSTEP_EXPIRY)
         panda = robot.name == "panda"
         self._alpha = (
             1.0 - math.exp(-2 * math.pi * low_pass_hz * self._T)

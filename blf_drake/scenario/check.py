@@ -39,7 +39,12 @@ from blf_drake.scenario.schema import (
     SweepConfig,
 )
 from blf_drake.scenario.shape import check_types, yaml_fields
-from blf_drake.scenario.uncertainty import initial_states, uncertainty_box
+from blf_drake.scenario.uncertainty import (
+    RHO_ARMS,
+    initial_states,
+    plant_box,
+    uncertainty_box,
+)
 from blf_drake.scenario.values import checked, finite_number
 from blf_drake.systems.baselines import BASELINES
 from blf_drake.systems.diagram import MakeRegressor
@@ -123,6 +128,11 @@ def prepare(
                 s.duration,
                 r_max=r_max,
                 margin=margin,
+                # With a set of arms, ρ covers the set's corners, not the
+                # nominal arm alone.
+                arms=None
+                if s.uncertainty is None
+                else plant_box(plant, s.uncertainty).physical_corners(RHO_ARMS),
             )
         )
         rho1 = [rho_estimate.rho1, 0.0]

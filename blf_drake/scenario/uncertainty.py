@@ -64,8 +64,15 @@ def _moving_body(plant, name: str, where: str):
 
 
 def uncertainty_box(prepared: PreparedScenario, u: UncertaintyConfig) -> ArmBox:
-    """The arm box the section states (checked; ScenarioError naming the field)."""
-    plant = prepared.plant
+    """The arm box the section states (checked; ScenarioError naming the
+    field), its arms checked inside the regressor's model class."""
+    box = plant_box(prepared.plant, u)
+    _check_representable(prepared, box)
+    return box
+
+
+def plant_box(plant, u: UncertaintyConfig) -> ArmBox:
+    """The arm box the section states for ``plant``, its values checked."""
     fractions = {}
     bodies = _fraction(u.bodies, "uncertainty.bodies")
     for body in moving_bodies(plant):
@@ -105,9 +112,7 @@ def uncertainty_box(prepared: PreparedScenario, u: UncertaintyConfig) -> ArmBox:
             "uncertainty.payload: give its mass [low, high] (position and body "
             "without a mass carry nothing)"
         )
-    box = arm_box(plant, fractions, rotor, damping, payload)
-    _check_representable(prepared, box)
-    return box
+    return arm_box(plant, fractions, rotor, damping, payload)
 
 
 def _check_representable(prepared: PreparedScenario, box: ArmBox) -> None:
