@@ -68,6 +68,24 @@ def _sample_region(dynamics, trajectory, Delta, alpha, r_max, duration, count, r
     return e, r, chi
 
 
+def _sample_arms(dynamics, arms, trajectory, Delta, alpha, r_max, duration, count, rng):
+    """:func:`_sample_region`'s (e, r, χ), ``count`` samples of each arm of
+    ``arms`` (contexts; None or empty: the arm ``dynamics`` holds), stacked."""
+    if not arms:
+        return _sample_region(
+            dynamics, trajectory, Delta, alpha, r_max, duration, count, rng
+        )
+    parts = []
+    for context in arms:
+        dynamics.SetParameters(context)
+        parts.append(
+            _sample_region(
+                dynamics, trajectory, Delta, alpha, r_max, duration, count, rng
+            )
+        )
+    return tuple(np.concatenate(x) for x in zip(*parts, strict=True))
+
+
 def estimate_rho(
     plant: MultibodyPlant,
     trajectory: DesiredTrajectory,
@@ -93,22 +111,12 @@ def estimate_rho(
     """
     rng = np.random.default_rng(seed)
     dynamics = BatchedInverseDynamics(plant)  # the plant's default parameters
+    count = num_samples if not arms else max(num_samples // len(arms), 20)
 
     def sample():
-        if not arms:
-            return _sample_region(
-                dynamics, trajectory, Delta, alpha, r_max, duration, num_samples, rng
-            )
-        count = max(num_samples // len(arms), 20)
-        parts = []
-        for context in arms:
-            dynamics.SetParameters(context)
-            parts.append(
-                _sample_region(
-                    dynamics, trajectory, Delta, alpha, r_max, duration, count, rng
-                )
-            )
-        return tuple(np.concatenate(x) for x in zip(*parts, strict=True))
+        return _sample_arms(
+            dynamics, arms, trajectory, Delta, alpha, r_max, duration, count, rng
+        )
 
     e, r, chi = sample()
     a = np.linalg.norm(e, axis=1)
@@ -216,22 +224,20 @@ def check_rho_over(
             M = plant.CalcMassMatrix(context)
             least = min(least, float(np.linalg.eigvalsh(M)[0]))
     r_max = float(np.sqrt(2.0 * V0_bound / least))
-    dynamics = BatchedInverseDynamics(plant)
-    worst = 0.0
-    for context in arms:
-        dynamics.SetParameters(context)
-        e, r, chi = _sample_region(
-            dynamics, trajectory, e_bound, gains.alpha, r_max, duration, states, rng
-        )
-        a = np.linalg.norm(e, axis=1)
-        b = np.linalg.norm(r, axis=1)
-        bound = np.array(
-            [
-                rho(gains.rho1, x) * x + rho(gains.rho2, x) * y
-                for x, y in zip(a, b, strict=True)
-            ]
-        )
-        c = np.linalg.norm(chi, axis=1)
-        some = bound > 0
-        worst = max(worst, float(np.max(c[some] / bound[some], initial=0.0)))
+    e, r, chi = _sample_arms(
+        BatchedInverseDynamics(plant),
+        arms,
+        trajectory,
+        e_bound,
+        gains.alpha,
+        r_max,
+        duration,
+        states,
+        rng,
+    )
+    a = np.linalg.norm(e, axis=1)
+    bound = rho(gains.rho1, a) * a + rho(gains.rho2, a) * np.linalg.norm(r, axis=1)
+    c = np.linalg.norm(chi, axis=1)
+    some = bound > 0
+    worst = float(np.max(c[some] / bound[some], initial=0.0))
     return RhoOverSet(worst <= 1.0, worst, len(arms), states, r_max, least)

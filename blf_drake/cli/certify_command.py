@@ -45,7 +45,7 @@ def certify_command(args: argparse.Namespace) -> int:
         )
     prepared = prepare(scenario)
     u = scenario.uncertainty
-    box = uncertainty_box(prepared, u)
+    box = uncertainty_box(prepared)
     certificates = {
         name: c
         for name, c in certify_scenario(prepared).items()

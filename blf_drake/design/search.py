@@ -29,7 +29,7 @@ from blf_drake.law.control_law import ControlGains, robust_gain
 from blf_drake.model import limits
 from blf_drake.scenario import PreparedScenario
 from blf_drake.scenario.schema import ScenarioError
-from blf_drake.scenario.uncertainty import RHO_ARMS, plant_box
+from blf_drake.scenario.uncertainty import RHO_ARMS, uncertainty_box
 
 #: The designs whose gains are chosen (the barrier designs).
 DESIGNS = ("log", "tan")
@@ -77,6 +77,12 @@ class GainSearch:
     def __init__(self, probe, samples: LoopSamples, margin, hold, effort: bool):
         self._probe, self._samples, self._margin = probe, samples, margin
         self._rho: dict[float, RhoEstimate] = {}
+        # The set's corners χ is sampled on (made once for every kn tried).
+        self._arms = (
+            None
+            if probe.scenario.uncertainty is None
+            else uncertainty_box(probe).physical_corners(RHO_ARMS)
+        )
         self.load = load_of(probe, samples, hold)
         self._effort = limits.effort_limits(probe.plant)
         if not effort:
@@ -89,7 +95,7 @@ class GainSearch:
     def rho(self, kn: float) -> RhoEstimate:
         """ρ1, ρ2 as ``rho: auto`` estimates them for ``kn`` (checked)."""
         if kn not in self._rho:
-            self._rho[kn] = _estimate_rho(self._probe, kn)
+            self._rho[kn] = _estimate_rho(self._probe, kn, self._arms)
         return self._rho[kn]
 
     def trial(self, c: float) -> PreparedScenario:
@@ -202,8 +208,9 @@ class GainSearch:
         )
 
 
-def _estimate_rho(prepared: PreparedScenario, kn: float) -> RhoEstimate:
-    """:func:`estimate_rho` as ``prepare`` calls it, or ScenarioError."""
+def _estimate_rho(prepared: PreparedScenario, kn: float, arms=None) -> RhoEstimate:
+    """:func:`estimate_rho` as ``prepare`` calls it (on ``arms``, contexts of
+    the set's corners, if given), or ScenarioError."""
     s = prepared.scenario
     try:
         estimate = estimate_rho(
@@ -215,9 +222,7 @@ def _estimate_rho(prepared: PreparedScenario, kn: float) -> RhoEstimate:
             s.duration,
             r_max=s.controller.rho_r_max,
             margin=s.controller.rho_margin,
-            arms=None
-            if s.uncertainty is None
-            else plant_box(prepared.plant, s.uncertainty).physical_corners(RHO_ARMS),
+            arms=arms,
         )
     except (ValueError, ZeroDivisionError, FloatingPointError) as error:
         raise ScenarioError(f"rho: estimating ρ1, ρ2 failed ({error})") from None

@@ -331,6 +331,20 @@ def moving_bodies(plant: MultibodyPlant) -> list:
     ]
 
 
+def moving_body(plant: MultibodyPlant, name: str = ""):
+    """The moving body called ``name``; the last moving body for ``""``.
+    KeyError naming the moving bodies where none is called so."""
+    bodies = moving_bodies(plant)
+    if not name:
+        return bodies[-1]
+    for body in bodies:
+        if body.name() == name:
+            return body
+    raise KeyError(
+        f"no moving body '{name}' (the arm's: {', '.join(b.name() for b in bodies)})"
+    )
+
+
 def scale_parameters(plant: MultibodyPlant, context: Context, scale: float) -> None:
     """Multiplies every inertial parameter, damping and rotor inertia by ``scale``.
 

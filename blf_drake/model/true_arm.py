@@ -24,7 +24,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import RigidBody, SpatialInertia, UnitInertia
 from pydrake.systems.framework import Context
 
-from blf_drake.model.arms import moving_bodies, scale_parameters
+from blf_drake.model.arms import moving_bodies, moving_body, scale_parameters
 
 
 def add_payload(
@@ -62,20 +62,6 @@ def add_payload(
             com,
             UnitInertia(G[0, 0], G[1, 1], G[2, 2], G[0, 1], G[0, 2], G[1, 2]),
         ),
-    )
-
-
-def payload_body(plant: MultibodyPlant, name: str = "") -> RigidBody:
-    """The moving body called ``name``; the last moving body for ``""``.
-    KeyError naming the moving bodies where none is called so."""
-    bodies = moving_bodies(plant)
-    if not name:
-        return bodies[-1]
-    for body in bodies:
-        if body.name() == name:
-            return body
-    raise KeyError(
-        f"no moving body '{name}' (the arm's: {', '.join(b.name() for b in bodies)})"
     )
 
 
@@ -226,7 +212,7 @@ class TrueArm:
                     lambda plant, c: add_payload(
                         plant,
                         c,
-                        payload_body(plant, self.payload_body),
+                        moving_body(plant, self.payload_body),
                         self.payload_mass,
                         np.array(self.payload_position),
                     ),

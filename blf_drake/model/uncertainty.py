@@ -25,6 +25,7 @@ the box's centre (:meth:`ArmBox.theta_affine`, :meth:`ArmBox.mass_affine`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 
 import numpy as np
@@ -199,18 +200,30 @@ class ArmBox:
 
         return self._affine(mass)
 
-    def _affine(self, f):
-        # Affine by physics: each coordinate is one direction of parameters
-        # that every quantity here is linear in; one step of its half-width
-        # (or 1 where the range is a point) gives its exact slope.
+    @functools.cached_property
+    def _stencil(self) -> tuple[Context, list[tuple[Context, float]]]:
+        """The contexts of the centre and of one step along each coordinate
+        (its half-width, or 1 where the range is a point), made once: every
+        affine map is read off them (mass_affine at each q(0) sampled)."""
         c = self.centre
-        base = np.asarray(f(self.context(c)), dtype=float)
-        slopes = []
+        steps = []
         for k, h in enumerate(self.half_width):
             step = h if h > 0 else 1.0
             x = c.copy()
             x[k] += step
-            slopes.append((np.asarray(f(self.context(x)), dtype=float) - base) / step)
+            steps.append((self.context(x), step))
+        return self.context(c), steps
+
+    def _affine(self, f):
+        # Affine by physics: each coordinate is one direction of parameters
+        # that every quantity here is linear in; one step of its half-width
+        # gives its exact slope.
+        centre, steps = self._stencil
+        base = np.asarray(f(centre), dtype=float)
+        slopes = [
+            (np.asarray(f(context), dtype=float) - base) / step
+            for context, step in steps
+        ]
         if not slopes:
             return base, np.zeros((0, *base.shape))
         stacked = np.stack(slopes)

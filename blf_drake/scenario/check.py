@@ -41,9 +41,9 @@ from blf_drake.scenario.schema import (
 from blf_drake.scenario.shape import check_types, yaml_fields
 from blf_drake.scenario.uncertainty import (
     RHO_ARMS,
+    adopt_box,
     initial_states,
     plant_box,
-    uncertainty_box,
 )
 from blf_drake.scenario.values import checked, finite_number
 from blf_drake.systems.baselines import BASELINES
@@ -110,6 +110,8 @@ def prepare(
     alpha = vector("controller.alpha", c.alpha, n)
     kn = vector("controller.kn", [c.kn], 1)[0]
     rho_estimate = None
+    # The uncertainty: set's values, before anything runs; made once.
+    box = None if s.uncertainty is None else plant_box(plant, s.uncertainty)
     # Checked whether or not rho is 'auto'.
     r_max = finite_number("controller.rho_r_max", c.rho_r_max, positive=True)
     margin = finite_number("controller.rho_margin", c.rho_margin, positive=True)
@@ -130,9 +132,7 @@ def prepare(
                 margin=margin,
                 # With a set of arms, ρ covers the set's corners, not the
                 # nominal arm alone.
-                arms=None
-                if s.uncertainty is None
-                else plant_box(plant, s.uncertainty).physical_corners(RHO_ARMS),
+                arms=None if box is None else box.physical_corners(RHO_ARMS),
             )
         )
         rho1 = [rho_estimate.rho1, 0.0]
@@ -187,8 +187,8 @@ def prepare(
     )
     if reused is not None:
         prepared.share_tables(reused)
-    if s.uncertainty is not None:  # its values, before anything runs
-        uncertainty_box(prepared, s.uncertainty)
+    if box is not None:
+        adopt_box(prepared, s.uncertainty, box)
         initial_states(prepared, s.uncertainty)
     return prepared
 

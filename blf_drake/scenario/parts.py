@@ -11,11 +11,11 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from blf_drake.law.control_law import ControlGains
 from blf_drake.model import limits
+from blf_drake.model.arms import moving_body
 from blf_drake.model.trajectories import DrakeTrajectory, SineRamp, cubic_through_knots
 from blf_drake.model.true_arm import (
     TrueArm,
     damped_joints,
-    payload_body,
     true_theta_parts,
 )
 from blf_drake.scenario.schema import (
@@ -102,7 +102,7 @@ def prepare_true_arm(
     position = vector("faults.payload.position", payload.position, 3, positive=False)
     if payload.body:
         try:
-            payload_body(plant, payload.body)
+            moving_body(plant, payload.body)
         except KeyError as error:
             raise ScenarioError(f"faults.payload.body: {error.args[0]}") from None
     damping = f.true_damping

@@ -18,7 +18,7 @@ import numpy as np
 
 from blf_drake.analysis.certificate import Certificate, InitialStates, certify
 from blf_drake.analysis.chi_bound import check_rho_over
-from blf_drake.model.arms import moving_bodies
+from blf_drake.model.arms import moving_bodies, moving_body
 from blf_drake.model.dynamics import inverse_dynamics
 from blf_drake.model.uncertainty import ArmBox, arm_box
 from blf_drake.scenario.prepared import PreparedScenario
@@ -53,21 +53,30 @@ def _range(values, where: str, size: int | None = None) -> np.ndarray:
 
 
 def _moving_body(plant, name: str, where: str):
-    bodies = moving_bodies(plant)
-    for body in bodies:
-        if body.name() == name:
-            return body
-    raise ScenarioError(
-        f"{where}: the arm has no moving body '{name}' (its moving bodies: "
-        f"{', '.join(b.name() for b in bodies)})"
-    )
+    try:
+        return moving_body(plant, name)
+    except KeyError as error:
+        raise ScenarioError(f"{where}: {error.args[0]}") from None
 
 
-def uncertainty_box(prepared: PreparedScenario, u: UncertaintyConfig) -> ArmBox:
-    """The arm box the section states (checked; ScenarioError naming the
-    field), its arms checked inside the regressor's model class."""
-    box = plant_box(prepared.plant, u)
+def uncertainty_box(
+    prepared: PreparedScenario, u: UncertaintyConfig | None = None
+) -> ArmBox:
+    """The arm box the section ``u`` (default: the scenario's) states
+    (checked; ScenarioError naming the field), its arms checked inside the
+    regressor's model class; made once per prepared scenario and section."""
+    u = prepared.scenario.uncertainty if u is None else u
+    cached = prepared._certificates.get("box")
+    if cached is not None and cached[0] is u:
+        return cached[1]
+    return adopt_box(prepared, u, plant_box(prepared.plant, u))
+
+
+def adopt_box(prepared: PreparedScenario, u: UncertaintyConfig, box: ArmBox) -> ArmBox:
+    """``box`` (the :func:`plant_box` of ``u``) checked inside the regressor's
+    model class and kept as ``prepared``'s (:func:`uncertainty_box`)."""
     _check_representable(prepared, box)
+    prepared._certificates["box"] = (u, box)
     return box
 
 
@@ -101,11 +110,7 @@ def plant_box(plant, u: UncertaintyConfig) -> ArmBox:
             if p.position
             else np.zeros((2, 3))
         )
-        body = (
-            _moving_body(plant, p.body, "uncertainty.payload.body")
-            if p.body
-            else moving_bodies(plant)[-1]
-        )
+        body = _moving_body(plant, p.body, "uncertainty.payload.body")
         payload = (body, tuple(mass), position[0], position[1])
     elif p.position or p.body:
         raise ScenarioError(
@@ -164,7 +169,7 @@ def certify_scenario(prepared: PreparedScenario) -> dict[str, Certificate] | Non
         return None
     if "all" in prepared._certificates:
         return prepared._certificates["all"]
-    box = uncertainty_box(prepared, u)
+    box = uncertainty_box(prepared)
     states = initial_states(prepared, u)
     s = prepared.scenario
     regressor = MakeRegressor(prepared.plant, s.regressor)

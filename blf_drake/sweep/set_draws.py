@@ -37,9 +37,7 @@ def draw_from_set(
     u = scenario.uncertainty
     vertices = scenario.sweep.vertices
     plant = prepared.plant
-    box = prepared._certificates.get("box")
-    if box is None:
-        box = prepared._certificates["box"] = uncertainty_box(prepared, u)
+    box = uncertainty_box(prepared)
     states = initial_states(prepared, u)
     draws: dict = {}
 
