@@ -361,3 +361,26 @@ def test_a_killed_sweep_leaves_no_worker_behind(tmp_path, pool):
     process.communicate(timeout=60)
     assert_no_orphans(workers)
     file_records(path)
+
+
+def test_cancelled_futures_are_not_logged_as_errors():
+    """What the IO loop logs about a cancelled future (a Ctrl-C's, or the
+    client's own cancelling as it notices) is dropped; other errors stay."""
+    from distributed.client import FutureCancelledError
+
+    from blf_drake.sweep.cluster import _not_cancelled
+
+    def record(error):
+        try:
+            raise error
+        except Exception:
+            info = sys.exc_info()
+        return logging.LogRecord(
+            "tornado.application", logging.ERROR, __file__, 1, "callback", None, info
+        )
+
+    assert not _not_cancelled(record(FutureCancelledError("key", "reason")))
+    assert _not_cancelled(record(ValueError("a real error")))
+    assert _not_cancelled(
+        logging.LogRecord("x", logging.ERROR, __file__, 1, "no exc", None, None)
+    )

@@ -20,7 +20,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import CancelledError, Executor, Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
 from blf_drake.scenario.schema import ScenarioError
@@ -197,6 +197,12 @@ class ProcessPool(RunPool):
         return f"{self.workers} local worker processes"
 
 
+def _not_cancelled(record: logging.LogRecord) -> bool:
+    """A logging filter: False for a record about a cancelled future."""
+    error = record.exc_info[1] if record.exc_info else None
+    return not isinstance(error, CancelledError)
+
+
 def _distributed():
     try:
         import distributed
@@ -228,6 +234,10 @@ class DaskPool(RunPool):
 
     def start(self) -> None:
         distributed = _distributed()
+        # The IO loop logs each future cancelled (a Ctrl-C's, or the client's
+        # own as it notices one) as an error with a traceback: cancelling them
+        # is what was asked for. Other errors it logs still show.
+        logging.getLogger("tornado.application").addFilter(_not_cancelled)
         address = self.spec.address
         if self.spec.local_workers is not None:
             with _workers_ignore_ctrl_c():
@@ -260,8 +270,7 @@ class DaskPool(RunPool):
 
     def interrupt(self) -> None:
         if self._executor is not None:
-            # The IO loop logs each future cancelled here as an error with a
-            # traceback; cancelling them is what a Ctrl-C asked for.
+            # What the IO loop logs as the cluster winds down is noise now.
             logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
             self._executor.shutdown(wait=False)  # cancels every task it sent
 
