@@ -45,7 +45,12 @@ CONTRACT_KEYS = {
     "message",
 }
 # Keys added since, a compatible extension of the contract.
-ADDED_KEYS = {"rms_e", "peak_tau_over_effort_limit", "a_priori_e_bound"}
+ADDED_KEYS = {
+    "rms_e",
+    "peak_tau_over_effort_limit",
+    "a_priori_e_bound",
+    "V0_parameter_term",
+}
 THEOREM_KEYS = {
     "chi_bound_holds",
     "worst_chi_ratio",

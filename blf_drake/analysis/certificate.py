@@ -163,6 +163,20 @@ def parameter_term(
     return bound, float(np.max(sampled))
 
 
+def ellipsoid_parameter_term(
+    centre: np.ndarray, shape: np.ndarray, theta_hat0: np.ndarray, Gamma: np.ndarray
+) -> float:
+    """A bound of ½ θ̃ᵀΓ⁻¹θ̃ over the ellipsoid {θ : (θ − c)ᵀ S⁻¹ (θ − c) ≤ 1}:
+    with θ = c + S^½ u, ‖u‖ ≤ 1 and G = Γ⁻¹, the triangle inequality gives
+    ½ (‖G^½ (c − θ̂(0))‖ + ‖G^½ S^½‖₂)²."""
+    g = 1.0 / np.sqrt(np.asarray(Gamma, dtype=float))
+    eigenvalues, vectors = np.linalg.eigh(0.5 * (shape + shape.T))
+    root = vectors * np.sqrt(np.clip(eigenvalues, 0.0, None))
+    offset = float(np.linalg.norm(g * (centre - theta_hat0)))
+    radius = float(np.linalg.norm(g[:, None] * root, 2))
+    return 0.5 * (offset + radius) ** 2 * (1.0 + ROUNDING_MARGIN)
+
+
 def barrier_term(design: GainDesign, states: InitialStates) -> float:
     """The barrier term of V at the largest |e_i(0)| of the set."""
     return float(design.potential(states.largest_error()))
@@ -228,14 +242,39 @@ def certify(
     Gamma: np.ndarray,
     theta_hat0: np.ndarray,
     states: InitialStates,
+    ellipsoid: tuple[np.ndarray, np.ndarray, float] | None = None,
 ) -> dict[str, Certificate]:
-    """Each design's :class:`Certificate` over the box and the initial states."""
+    """Each design's :class:`Certificate` over the box and the initial states.
+
+    ``ellipsoid``: (centre, shape, confidence) of an identification's set of
+    the regressor's parameters; where its bound of the parameter term is the
+    smaller, it is kept, and the certificate says it rests on the true
+    parameters lying in it (a statistical statement, not a proof)."""
     parameter, at_vertices = parameter_term(box, regressor, theta_hat0, Gamma)
+    parameter_value = parameter.value
     kinetic, q_samples = kinetic_term(box, alpha, states)
     K = len(box.coordinates)
-    proven = [
+    over = (
         f"parameter term: Shor dual bound over the {K}-coordinate arm box "
-        f"(multipliers from {parameter.solver}, verified)",
+        f"(multipliers from {parameter.solver}, verified)"
+    )
+    assumed = []
+    if ellipsoid is not None:
+        centre, shape, confidence = ellipsoid
+        bound = ellipsoid_parameter_term(centre, shape, theta_hat0, Gamma)
+        if bound < parameter_value:
+            over = (
+                f"parameter term: {bound:.6g} over the identification's "
+                f"ellipsoid (the box's bound {parameter_value:.6g})"
+            )
+            assumed.append(
+                f"parameter term: the true base parameters lie in the "
+                f"identification's {confidence:.0%} ellipsoid (its covariance "
+                "from the fit's residual)"
+            )
+            parameter_value = bound
+    proven = [
+        over,
         "barrier term: at the largest initial error",
         "kinetic term: over the arm box and the initial-velocity box, at each "
         "q(0) sampled",
@@ -244,12 +283,13 @@ def certify(
     sampled = [
         f"kinetic term: M(q(0)) at {q_samples} initial positions (the corners "
         "and centre of the initial-error box, the file's own)",
+        *assumed,
     ]
     out = {}
     for name, design in designs.items():
         barrier = barrier_term(design, states)
-        parts = {"kinetic": kinetic, "barrier": barrier, "parameter": parameter.value}
-        V0 = kinetic + barrier + parameter.value
+        parts = {"kinetic": kinetic, "barrier": barrier, "parameter": parameter_value}
+        V0 = kinetic + barrier + parameter_value
         out[name] = Certificate(
             name,
             V0,

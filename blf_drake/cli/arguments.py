@@ -12,6 +12,7 @@ import argparse
 import textwrap
 from pathlib import Path
 
+from blf_drake.cli.identify_command import add_identify_parser
 from blf_drake.design.assess import DEFAULT_MARGIN
 from blf_drake.scenario import shipped_scenarios
 
@@ -107,6 +108,19 @@ def parse_arguments(argv) -> argparse.Namespace:
         "--html-design",
         metavar="DESIGN",
         help="the design --html records (default: tan if the scenario has it, "
+        "else the first)",
+    )
+    run.add_argument(
+        "--log",
+        type=Path,
+        metavar="OUT.npz",
+        help="write one design's run log here (blf_drake.model.run_log: t, q, v, "
+        "the applied τ, joint names and units; the run the table reports)",
+    )
+    run.add_argument(
+        "--log-design",
+        metavar="DESIGN",
+        help="the design --log writes (default: tan if the scenario has it, "
         "else the first)",
     )
     run.add_argument(
@@ -258,6 +272,7 @@ def parse_arguments(argv) -> argparse.Namespace:
         "--json", type=Path, metavar="OUT.json", help="write the certificate here"
     )
     add_hardware_parsers(commands, common, scenario_help)
+    add_identify_parser(commands, common, scenario_help)
     return parser.parse_args(argv)
 
 
@@ -337,7 +352,8 @@ def add_hardware_parsers(commands, common: dict, scenario_help: str) -> None:
         "--log",
         type=Path,
         metavar="OUT.npz",
-        help="write t, q, v, τ commanded, τ measured here (blf_drake.hardware.records)",
+        help="write t, q, v, τ commanded, τ measured here (blf_drake.hardware.records; "
+        "also a run log, blf_drake.model.run_log)",
     )
     hardware.add_argument(
         "--watchdog",

@@ -4,7 +4,8 @@ one line and exit status 2.
 ``run`` (:mod:`.run_command`), ``max-period`` (:mod:`.period_command`),
 ``sweep`` (:mod:`.sweep_command`), ``design`` (:mod:`.design_command`),
 ``certify`` (:mod:`.certify_command`), ``hardware`` and ``sim-robot``
-(:mod:`.hardware_command`, :mod:`.sim_robot_command`).
+(:mod:`.hardware_command`, :mod:`.sim_robot_command`), ``identify``
+(:mod:`.identify_command`).
 The exit status is a contract (:data:`EXIT_STATUS`): 0 when every barrier
 design ended ``ok``, 1 when one did not (or a simulation failed), 2 for bad
 input, which prints one line to stderr before anything is simulated; output
@@ -19,6 +20,7 @@ from blf_drake.cli.arguments import EXIT_BAD_INPUT, EXIT_STATUS, PROG, parse_arg
 from blf_drake.cli.certify_command import certify_command
 from blf_drake.cli.design_command import design_command
 from blf_drake.cli.hardware_command import hardware
+from blf_drake.cli.identify_command import identify_command
 from blf_drake.cli.output_paths import check_output_path, check_outputs
 from blf_drake.cli.period_command import max_period
 from blf_drake.cli.run_command import exit_status, run
@@ -54,6 +56,8 @@ def main(argv=None) -> int:
             return hardware(args)
         if args.command == "sim-robot":
             return sim_robot(args)
+        if args.command == "identify":
+            return identify_command(args)
         return run(args)
     except ScenarioError as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)

@@ -1,8 +1,9 @@
-"""``python -m blf_drake run SCENARIO [--json OUT] [--plots DIR] [--html OUT]``:
-every design of a scenario run, the comparison table printed, the JSON report
-(keys in :data:`blf_drake.analysis.metrics.REPORT_KEYS`, a contract), figures
-and a Meshcat recording written; and the exit status every command shares
-(:func:`exit_status`).
+"""``python -m blf_drake run SCENARIO [--json OUT] [--plots DIR] [--html OUT]
+[--log OUT.npz]``: every design of a scenario run, the comparison table
+printed, the JSON report (keys in :data:`blf_drake.analysis.metrics.REPORT_KEYS`,
+a contract), figures, a Meshcat recording and a run log
+(:mod:`blf_drake.model.run_log`, :func:`simulation_run_log`) written; and the
+exit status every command shares (:func:`exit_status`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,8 @@ import json
 import sys
 from collections.abc import Iterable
 
-from blf_drake.cli.arguments import EXIT_FAILED, EXIT_OK
+from blf_drake.cli.arguments import EXIT_FAILED, EXIT_OK, PROG
+from blf_drake.model.run_log import RunLog
 from blf_drake.outputs.tables import certificate_notes, format_table
 from blf_drake.scenario import (
     PreparedScenario,
@@ -23,6 +25,7 @@ from blf_drake.scenario import (
     report_design,
     run_design,
 )
+from blf_drake.systems.simulation import SimulationResult
 
 
 def barrier_designs(prepared: PreparedScenario) -> list[str]:
@@ -40,18 +43,28 @@ def exit_status(prepared: PreparedScenario, statuses: Iterable[tuple[str, str]])
     return EXIT_OK
 
 
+def chosen_design(prepared: PreparedScenario, asked: str | None, option: str) -> str:
+    """The design an output records: ``asked``, else tan if the scenario has
+    it, else the first; ScenarioError naming ``option`` for one it lacks."""
+    names = prepared.design_names
+    design = asked or ("tan" if "tan" in names else names[0])
+    if design not in names:
+        raise ScenarioError(
+            f"{option} = '{design}': not a design of the scenario ({', '.join(names)})"
+        )
+    return design
+
+
 def run(args: argparse.Namespace) -> int:
+    log_design = args.log_design
+    if log_design and args.log is None:
+        raise ScenarioError("--log-design: give --log too (the file to write to)")
     scenario, prepared = load_scenario_args(args)
     record = None
     if args.html is not None:
-        record = args.html_design or (
-            "tan" if "tan" in prepared.design_names else prepared.design_names[0]
-        )
-        if record not in prepared.design_names:
-            raise ScenarioError(
-                f"--html-design = '{record}': not a design of the scenario "
-                f"({', '.join(prepared.design_names)})"
-            )
+        record = chosen_design(prepared, args.html_design, "--html-design")
+    if args.log is not None:
+        log_design = chosen_design(prepared, log_design, "--log-design")
     print(
         f"scenario {scenario.name}: arm {scenario.arm_source().describe()}, regressor "
         f"{scenario.regressor} ({len(prepared.gains.Gamma)} parameters), "
@@ -103,7 +116,64 @@ def run(args: argparse.Namespace) -> int:
             print(f"wrote {path}")
     if recording is not None:
         print(f"wrote {recording.save(args.html)} ({record})")
-    return exit_status(prepared, ((n, r.status) for n, r in results.items()))
+    status = exit_status(prepared, ((n, r.status) for n, r in results.items()))
+    if args.log is not None and not write_run_log(
+        args.log, prepared, log_design, results[log_design]
+    ):
+        return max(status, EXIT_FAILED)
+    return status
+
+
+def simulation_run_log(
+    prepared: PreparedScenario, design: str, result: SimulationResult
+) -> tuple[RunLog, str]:
+    """The run log of one design's run, and which q, v it holds.
+
+    τ is the applied torque: what the plant's actuation input received, the
+    controller's output after the faults' torque limit (the loop logs the
+    saturated τ, :mod:`blf_drake.systems.faults`). q, v are the plant's
+    true state, except under measurement noise for the paper's designs,
+    whose logged e and r are at the state the controller read: there they
+    are that measured state, q̃ = qd − e, ṽ = qd' − (r − α e), what a robot
+    would log.
+    """
+    q, v, state = result.q, result.v, "true"
+    measured = (
+        prepared.faults.noisy
+        and design in prepared.designs
+        and result.e is not None
+        and result.r is not None
+    )
+    if measured:
+        e, r = result.e, result.r
+        q = result.qd - e
+        v = result.qd_dot - (r - prepared.gains.alpha * e)
+        state = "measured"
+    if result.tau is None:
+        raise ValueError(f"the run of {design} logged no τ")
+    log = RunLog.ForPlant(
+        prepared.plant, result.t, q, v, result.tau, "applied", "simulation"
+    )
+    return log, state
+
+
+def write_run_log(
+    path, prepared: PreparedScenario, design: str, result: SimulationResult
+) -> bool:
+    """Writes ``--log`` (:func:`simulation_run_log`); a run whose samples are
+    no run log (under 2 samples, a NaN) is said on stderr, and False."""
+    try:
+        log, state = simulation_run_log(prepared, design, result)
+    except ValueError as error:
+        print(f"{PROG}: --log {path}: not written: {error}", file=sys.stderr)
+        return False
+    path.parent.mkdir(parents=True, exist_ok=True)
+    log.save(path)
+    print(
+        f"wrote {path} ({design}: {log.num_samples} samples, {state} q and v, "
+        "applied τ)"
+    )
+    return True
 
 
 def load_scenario_args(args: argparse.Namespace) -> tuple[Scenario, PreparedScenario]:

@@ -21,6 +21,17 @@ sign convention, joints in the plant's velocity order):
 - ``tau_law`` (N, n): the law's τ; ``theta_hat`` (N, p): θ̂ it used;
 - ``format``, ``robot``, ``design``, ``gravity``, ``period``,
   ``joint_names``: what the log is.
+
+It is also a run log (:mod:`blf_drake.model.run_log`, its keys added beside
+these, :func:`blf_drake.model.run_log.load` reads it): ``tau`` = ``tau_law``
+with ``torque: applied``, the total torque the law meant the joints to
+receive (the command plus G_robot(q) where the robot compensates gravity),
+``units`` the arm's, ``source`` the robot's name. It is the torque asked
+for, not one measured: the driver's effort clipping, the Panda's command
+filter and rate limit (and its own friction compensation) act after it;
+where they matter, identify from ``tau_measured`` (a link-side sensor's
+reading: ``torque: sensor``). A run stopped before two ticks writes a file
+that :func:`~blf_drake.model.run_log.load` refuses, saying so.
 """
 
 from __future__ import annotations
@@ -35,6 +46,7 @@ from blf_drake.hardware.loop import HardwareRunResult
 from blf_drake.hardware.setup import HardwareSetup
 from blf_drake.hardware.timing import TIMING_KEYS
 from blf_drake.model.limits import velocity_joint_names
+from blf_drake.model.run_log import arm_units, run_log_arrays
 from blf_drake.model.trajectories import DesiredTrajectory
 from blf_drake.systems.simulation import SimulationResult
 
@@ -118,26 +130,38 @@ def hardware_report(setup: HardwareSetup, run: HardwareRunResult) -> dict:
 
 
 def write_log(path: str | Path, setup: HardwareSetup, run: HardwareRunResult) -> None:
-    """Writes the ``--log`` file (:data:`LOG_FORMAT`; see the module)."""
+    """Writes the ``--log`` file (:data:`LOG_FORMAT`, and a run log; see the
+    module)."""
+    plant = setup.prepared.plant
+    hardware = {
+        "format": LOG_FORMAT,
+        "robot": setup.robot.name,
+        "design": setup.design,
+        "gravity": setup.prepared.scenario.hardware.gravity,
+        "period": setup.period,
+        "joint_names": np.array(velocity_joint_names(plant)),
+        **{
+            name: run.log[name]
+            for name in (
+                "t",
+                "q",
+                "v",
+                "tau_commanded",
+                "tau_measured",
+                "tau_law",
+                "theta_hat",
+            )
+        },
+    }
+    run_log = run_log_arrays(
+        t=run.log["t"],
+        q=run.log["q"],
+        v=run.log["v"],
+        tau=run.log["tau_law"],
+        torque="applied",
+        joint_names=velocity_joint_names(plant),
+        units=arm_units(plant),
+        source=setup.robot.name,
+    )
     with open(path, "wb") as stream:
-        np.savez(
-            stream,
-            format=LOG_FORMAT,
-            robot=setup.robot.name,
-            design=setup.design,
-            gravity=setup.prepared.scenario.hardware.gravity,
-            period=setup.period,
-            joint_names=np.array(velocity_joint_names(setup.prepared.plant)),
-            **{
-                name: run.log[name]
-                for name in (
-                    "t",
-                    "q",
-                    "v",
-                    "tau_commanded",
-                    "tau_measured",
-                    "tau_law",
-                    "theta_hat",
-                )
-            },
-        )
+        np.savez(stream, **(run_log | hardware))

@@ -150,6 +150,7 @@ class JointTorqueRegressor:
         self._forces_ad = MultibodyForces_[AutoDiffXd](self._plant_ad)
         self._seed_inertial_parameters()
 
+        self._full_names = full_names
         p = len(full_names)
         self.rank_tolerance: float | None = None
         self.singular_values: np.ndarray | None = None
@@ -200,6 +201,17 @@ class JointTorqueRegressor:
     def columns(self) -> np.ndarray:
         """Columns of the full regressor that this one keeps (all for full)."""
         return self._columns.copy()
+
+    @property
+    def theta_map(self) -> np.ndarray:
+        """T with θ_b = T θ (num_parameters × full count): the base map
+        θ_b = θ_I + β θ_D (the identity for the full regressor)."""
+        return self._theta_map.copy()
+
+    @property
+    def full_parameter_names(self) -> list[str]:
+        """The names of the full parameters, whatever ``base`` is."""
+        return list(self._full_names)
 
     def calc(self, q: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
         """Returns Y(q, v, vd), shape (n, num_parameters), by Newton–Euler."""

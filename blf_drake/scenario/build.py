@@ -52,9 +52,14 @@ class ControllerParts:
         return self.prepared.sample_period
 
     def baseline_model(self):
-        """(the context of the baseline's model of the arm, its θ)."""
-        gains = self.prepared.baselines[self.design]
-        context = scaled_model_context(self.plant, gains.model_scale)
+        """(the context of the baseline's model of the arm, its θ): the
+        identified arm where θ̂(0) is identified, else the nominal one scaled."""
+        identified = self.prepared.identified
+        if identified is not None:
+            context = identified.context(self.plant)
+        else:
+            gains = self.prepared.baselines[self.design]
+            context = scaled_model_context(self.plant, gains.model_scale)
         return context, self.regressor.parameters(context)
 
 
@@ -173,6 +178,7 @@ def build_loop(
         prepared.trajectory,
         make_controller,
         regressor=s.regressor,
+        theta_hat0=prepared.theta_hat0,
         theta_hat0_scale=s.theta_hat0_scale,
         log_period=log_period,
         log_analysis=gain_design is not None,

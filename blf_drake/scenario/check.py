@@ -19,6 +19,7 @@ from blf_drake.law.control_law import ControlGains, check_vector
 from blf_drake.model import limits
 from blf_drake.scenario.budgets import check_accuracy, check_scenario_budgets
 from blf_drake.scenario.hardware_check import check_hardware
+from blf_drake.scenario.initial_estimate import prepare_initial_estimate
 from blf_drake.scenario.parts import (
     make_trajectory,
     prepare_baselines,
@@ -90,6 +91,7 @@ def prepare(
     n = plant.num_velocities()
     regressor = checked(MakeRegressor, plant, s.regressor)
     p = regressor.num_parameters
+    identified, theta_hat0 = prepare_initial_estimate(s, plant, regressor)
 
     def vector(name, value, size, **kw):
         return checked(check_vector, name, value, size, **kw)
@@ -160,7 +162,9 @@ def prepare(
         for name, d in c.designs.items()
         if name in GAIN_DESIGNS
     }
-    baseline_gains, notes = prepare_baselines(c, n, gains, s.theta_hat0_scale, vector)
+    # An identified model needs no fallback scale (its own θ is the model).
+    model_scale = s.theta_hat0_scale if identified is None else 1.0
+    baseline_gains, notes = prepare_baselines(c, n, gains, model_scale, vector)
     e0 = trajectory.Eval(0.0)[0] - q0
     for i in range(n):
         if abs(e0[i]) >= Delta[i]:
@@ -184,6 +188,8 @@ def prepare(
         notes=notes,
         faults=faults,
         true_arm=prepare_true_arm(s.faults, plant, s.duration, vector),
+        theta_hat0=theta_hat0,
+        identified=identified,
     )
     if reused is not None:
         prepared.share_tables(reused)

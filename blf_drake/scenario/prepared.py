@@ -14,6 +14,7 @@ from blf_drake.analysis.chi_bound import RhoEstimate
 from blf_drake.law.barriers import GainDesign
 from blf_drake.law.control_law import ControlGains
 from blf_drake.model.desired_regressor import DesiredRegressorTable
+from blf_drake.model.identified import IdentifiedParameters
 from blf_drake.model.trajectories import DrakeTrajectory, SineRamp
 from blf_drake.model.true_arm import TrueArm
 from blf_drake.scenario.schema import Scenario
@@ -50,6 +51,12 @@ class PreparedScenario:
     faults: Faults = dataclasses.field(default_factory=Faults)
     #: How the simulated arm differs from the nominal one (not by default).
     true_arm: TrueArm = dataclasses.field(default_factory=TrueArm)
+
+    #: θ̂(0) for the scenario's regressor (theta_hat0_scale × the nominal θ,
+    #: or the identification's; :mod:`.initial_estimate`).
+    theta_hat0: np.ndarray | None = None
+    #: The identification θ̂(0) starts from (None: theta_hat0_scale).
+    identified: IdentifiedParameters | None = None
 
     #: Yd tables already built, by the duration they cover.
     _tables: dict = dataclasses.field(default_factory=dict, repr=False)

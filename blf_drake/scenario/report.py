@@ -8,6 +8,7 @@ from blf_drake.analysis.metrics import (
 )
 from blf_drake.law.barriers import BARRIER_CAP_MARGIN
 from blf_drake.model import limits
+from blf_drake.scenario.initial_estimate import parameter_terms
 from blf_drake.scenario.prepared import PreparedScenario
 from blf_drake.scenario.uncertainty import certify_scenario
 from blf_drake.systems.diagram import MakeRegressor
@@ -98,7 +99,10 @@ def report_design(prepared: PreparedScenario, result: SimulationResult) -> dict:
     none), and ``a_priori_e_bound``: the bound on |e_i| certified before any
     run over the scenario's ``uncertainty:`` set
     (:mod:`blf_drake.analysis.certificate`; None without that section, for
-    const and for the baselines).
+    const and for the baselines). A paper design's report also has
+    ``V0_parameter_term``: V(0)'s ½ θ̃ᵀΓ⁻¹θ̃ of the true arm for θ̂(0) as the
+    run started (``identified`` or ``scaled``), = 0 (``zero``) and = the
+    nominal θ (``nominal``): what identifying bought.
     """
     if result.design in prepared.baselines:
         report = _report_baseline(prepared, result)
@@ -138,6 +142,7 @@ def _report_gain_design(prepared: PreparedScenario, result: SimulationResult) ->
     report["message"] = "; ".join(m for m in (report["message"], *notes) if m)
     if result.Vdot is None or prepared.plant is None:
         return report
+    report["V0_parameter_term"] = _parameter_terms(prepared)
     # χ of the arm simulated: the true parameters in force at each sample.
     segments = [] if prepared.true_arm.nominal else prepared.true_segments()
     conditions = RunConditions(
@@ -182,3 +187,18 @@ def _report_gain_design(prepared: PreparedScenario, result: SimulationResult) ->
         )
     report["message"] = "; ".join(m for m in (report["message"], *notes) if m)
     return report
+
+
+def _parameter_terms(prepared: PreparedScenario) -> dict[str, float]:
+    """V(0)'s parameter term ½ θ̃ᵀΓ⁻¹θ̃ of the true arm for θ̂(0) = the run's
+    (``identified`` or ``scaled``), 0 and the nominal θ
+    (:func:`blf_drake.scenario.initial_estimate.parameter_terms`)."""
+    plant = prepared.plant
+    return parameter_terms(
+        MakeRegressor(plant, prepared.scenario.regressor),
+        prepared.true_segments()[0][1],
+        plant.CreateDefaultContext(),
+        prepared.theta_hat0,
+        prepared.gains.Gamma,
+        prepared.identified is not None,
+    )

@@ -279,7 +279,8 @@ class UncertaintyConfig:
     (empty: the model's). ``payload``: :class:`PayloadRangeConfig`.
     ``initial_error``: |e_i(0)| ≤ initial_error · Δ_i (a fraction in
     [0, 1); 0: the file's own initial position). ``initial_velocity_error``:
-    |v_i(0) − the file's v_i(0)| ≤ this [rad/s or m/s].
+    |v_i(0) − the file's v_i(0)| ≤ this [rad/s or m/s]. ``identified``:
+    see the field.
     """
 
     bodies: float = 0.0
@@ -291,6 +292,11 @@ class UncertaintyConfig:
     )
     initial_error: float = 0.0
     initial_velocity_error: float = 0.0
+    #: An identification file (relative to the scenario file): θ̂(0) is its
+    #: estimate (as ``theta_hat0``), and the parameter term of V(0) is
+    #: bounded over its ellipsoid too (at its confidence), the smaller bound
+    #: kept. Needs ``regressor: automatic_base``.
+    identified: str = ""
 
 
 @dataclasses.dataclass
@@ -311,6 +317,12 @@ class Scenario:
         default_factory=InitialStateConfig
     )
     theta_hat0_scale: float = 0.0
+    #: An identification file (``python -m blf_drake identify --write``,
+    #: relative to the scenario file) that θ̂(0) starts from: its
+    #: physically consistent θ read by the scenario's regressor, and the
+    #: model of the idc_nominal and cbf_qp baselines. Empty:
+    #: theta_hat0_scale × the nominal θ. Not with theta_hat0_scale ≠ 0.
+    theta_hat0: str = ""
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
     simulator: SimulatorSettingsConfig = dataclasses.field(
         default_factory=SimulatorSettingsConfig

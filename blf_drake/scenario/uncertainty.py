@@ -173,17 +173,23 @@ def certify_scenario(prepared: PreparedScenario) -> dict[str, Certificate] | Non
     states = initial_states(prepared, u)
     s = prepared.scenario
     regressor = MakeRegressor(prepared.plant, s.regressor)
-    theta_hat0 = s.theta_hat0_scale * regressor.parameters(
-        prepared.plant.CreateDefaultContext()
-    )
+    identified = prepared.identified
+    ellipsoid = None
+    if identified is not None and u.identified:
+        ellipsoid = (
+            identified.ellipsoid_centre,
+            identified.ellipsoid_shape,
+            identified.confidence,
+        )
     certificates = certify(
         box,
         regressor,
         prepared.designs,
         prepared.gains.alpha,
         prepared.gains.Gamma,
-        theta_hat0,
+        prepared.theta_hat0,
         states,
+        ellipsoid,
     )
     arms = box.physical_corners(RHO_ARMS)
     for name, c in certificates.items():
