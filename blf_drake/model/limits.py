@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
+from blf_drake.model.excitation import FourierExcitation
 from blf_drake.model.trajectories import DesiredTrajectory, SineRamp
 
 #: Samples per second at which a desired trajectory is checked (and at least
@@ -145,7 +146,7 @@ def check_trajectory_limits(
 
 
 def _sample(trajectory: DesiredTrajectory, times: np.ndarray):
-    if isinstance(trajectory, SineRamp):  # broadcasts over a column of times
+    if isinstance(trajectory, SineRamp | FourierExcitation):  # a column of times
         q, v, _ = trajectory.Eval(times[:, None])
         return np.asarray(q), np.asarray(v)
     samples = [trajectory.Eval(t) for t in times]

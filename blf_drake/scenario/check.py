@@ -99,7 +99,16 @@ def prepare(
     faults = prepare_faults(s.faults, plant, vector)
     # Before anything sized by the duration (the Yd table, the limit checks).
     check_scenario_budgets(s, integrator, plant, p, s.duration, faults, sample_period)
-    trajectory = make_trajectory(s.trajectory, n, vector, s.duration, s.folder)
+    # A scenario prepared like another keeps its trajectory, which the Yd
+    # tables shared are of: an excitation starts at the initial state, which
+    # a sweep's draw changes (its error is drawn about that qd(0)).
+    trajectory = (
+        reused.trajectory
+        if reused is not None
+        else make_trajectory(
+            s.trajectory, n, vector, s.duration, s.folder, plant, s.initial_state.q
+        )
+    )
     q0 = vector("initial_state.q", s.initial_state.q, n, positive=False)
     v0 = vector("initial_state.v", s.initial_state.v, n, positive=False)
     check_mass_matrix(plant, q0, s.arm_source())

@@ -18,6 +18,7 @@ from blf_drake.model.true_arm import (
     damped_joints,
     true_theta_parts,
 )
+from blf_drake.scenario.excitation import EXCITATION_KEYS, changed_keys, make_excitation
 from blf_drake.scenario.schema import (
     NOMINAL_FALLBACK_SCALE,
     TRAJECTORY_KINDS,
@@ -246,8 +247,26 @@ def _read_knots_file(t: TrajectoryConfig, folder: str, n: int) -> TrajectoryConf
 
 
 def make_trajectory(
-    t: TrajectoryConfig, n: int, vector, duration: float, folder: str = "."
+    t: TrajectoryConfig,
+    n: int,
+    vector,
+    duration: float,
+    folder: str = ".",
+    plant: MultibodyPlant | None = None,
+    start: list[float] | None = None,
 ):
+    """The desired trajectory ``t`` describes, checked. ``plant`` and
+    ``start`` (initial_state.q) are an excitation's only: it starts at rest
+    at ``start`` (at ``t.offset`` for ``start=None``)."""
+    if t.kind == "excitation":
+        if plant is None:
+            raise ValueError("an excitation trajectory needs the arm's plant")
+        return make_excitation(t, n, vector, plant, start)
+    for key in changed_keys(t, EXCITATION_KEYS):
+        raise ScenarioError(
+            f"trajectory.{key} = {getattr(t, key)}: a key of kind excitation; a "
+            f"{t.kind} has none (it would be ignored)"
+        )
     if t.kind == "sine_ramp":
         ignored = [key for key in ("times", "knots", "knots_file") if getattr(t, key)]
         if ignored:

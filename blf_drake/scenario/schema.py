@@ -19,7 +19,7 @@ REGRESSORS = ("paper", "automatic", "automatic_base")
 DESIRED_REGRESSORS = ("table", "online")
 
 
-TRAJECTORY_KINDS = ("sine_ramp", "piecewise_polynomial")
+TRAJECTORY_KINDS = ("sine_ramp", "piecewise_polynomial", "excitation")
 
 
 #: Trajectory keys that take one number for all joints as well as a list.
@@ -49,7 +49,21 @@ class TrajectoryConfig:
     the rows ``t, q_1, …, q_n`` of the CSV file ``knots_file`` (a path
     relative to the scenario file; ``#`` starts a comment). qd'' is then
     continuous, as the desired regressor in τ needs; the run must end by
-    the last knot."""
+    the last knot.
+    ``excitation``: for identification, a finite Fourier series per joint
+    (Swevers et al. 1997), qd_i = q0_i + Σ_{l≤L} (a_il sin(l ω t) − b_il
+    cos(l ω t)) / (l ω), ω = 2π/``period`` [s], L = ``harmonics``, exactly
+    periodic; it starts at rest at initial_state.q (``offset``, if given,
+    must be that pose), with Σ_l a_il = 0 and Σ_l l b_il = 0; a sweep's
+    draws keep the file's. Its coefficients are designed (seeded by
+    ``excitation_seed``, kept in-process by arm and settings) for a small
+    condition number of the base regressor stacked over one period, its
+    columns scaled to unit norm, with q inside the model's position limits
+    less ``position_margin`` [rad or m] and |qd'| within ``speed_fraction``
+    of its velocity limits (a joint without limits: the start ± π rad and
+    2 rad/s). Or given: ``coefficients``, one row [a_i1..a_iL, b_i1..b_iL]
+    per joint, as a design's ``trajectory.coefficients`` (then no design
+    key). See :mod:`blf_drake.model.excitation_design`."""
 
     kind: str = "sine_ramp"
     amplitude: list[float] = dataclasses.field(default_factory=list)
@@ -59,6 +73,12 @@ class TrajectoryConfig:
     times: list[float] = dataclasses.field(default_factory=list)
     knots: list[list[float]] = dataclasses.field(default_factory=list)
     knots_file: str = ""
+    period: float = 10.0
+    harmonics: int = 5
+    speed_fraction: float = 0.5
+    position_margin: float = 0.1
+    excitation_seed: int = 0
+    coefficients: list[list[float]] = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass
