@@ -23,7 +23,9 @@ Three ways in:
 
    With an ``uncertainty:`` section, ``certify_scenario(prepared)`` gives
    each design's bound on |e_i| before any run (``python -m blf_drake
-   certify``).
+   certify``). ``simulation_run_log(prepared, "tan", result)`` is the run
+   as a :class:`RunLog`, and ``identify([log], prepared.plant)`` identifies
+   the arm from logs (``python -m blf_drake identify``).
 
 3. Your own diagram::
 
@@ -65,6 +67,12 @@ _HOMES = {
     "ScenarioSimulator": "blf_drake.scenario",
     "report_design": "blf_drake.scenario",
     "certify_scenario": "blf_drake.scenario.uncertainty",
+    "simulation_run_log": "blf_drake.scenario.run_logs",
+    # identification from run logs
+    "RunLog": "blf_drake.model.run_log",
+    "load_run_log": "blf_drake.model.run_log",
+    "identify": "blf_drake.identification.identify",
+    "IdentificationSettings": "blf_drake.identification.identify",
     "DesignConfig": "blf_drake.scenario",
     "PreparedScenario": "blf_drake.scenario",
     "Scenario": "blf_drake.scenario",

@@ -217,3 +217,27 @@ def test_identify_cli_writes_the_contract_and_refuses_another_arms_log(tmp_path)
     assert refused.returncode == 2
     assert refused.stderr.count("\n") == 1
     assert str(path) in refused.stderr
+
+
+def test_the_95_percent_ellipsoid_holds_the_truth_about_95_percent_of_the_time():
+    """30 noisy logs of one drawn two-link arm (new motion and noise each):
+    the true base parameters lie in the ellipsoid in ≥ 85 % of them (at 95 %
+    and 30 draws, fewer than 26 inside has probability ~6 %; the seed fixes
+    the draws). Without the correlation factor the same ellipsoids hold it
+    far less often."""
+    plant = make_plant("two_link_direct_drive")
+    base, full = JointTorqueRegressor(plant, base=True), JointTorqueRegressor(plant)
+    rng = np.random.default_rng(5)
+    context = true_arm(plant, rng)
+    truth = base.theta_map @ full.parameters(context)
+    inside = uninflated = 0
+    for _ in range(30):
+        log = make_log(plant, context, rng, noise=True, duration=20.0)
+        fit = identify([log], plant, base=base).least_squares
+        e = fit.ellipsoid(0.95)
+        d = truth - np.array(e["centre"])
+        d2 = d @ np.linalg.solve(np.array(e["shape"]), d)
+        inside += d2 <= 1.0
+        uninflated += d2 * fit.covariance_inflation <= 1.0
+    assert inside >= 26
+    assert uninflated < inside

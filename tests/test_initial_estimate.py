@@ -153,3 +153,32 @@ def test_full_regressor_reads_every_full_parameter(two_link_identification):
     assert JointTorqueRegressor(prepared.plant).full_parameter_names == (
         result.full.full_parameter_names
     )
+
+
+def test_the_certificate_uses_the_identifications_ellipsoid(two_link_identification):
+    """With ``uncertainty: identified:`` the parameter term is bounded over
+    the ellipsoid too; it is far below the box's from θ̂(0) = 0, it is
+    said to rest on the ellipsoid, and it bounds the term at the truth."""
+    from blf_drake.scenario.schema import UncertaintyConfig
+    from blf_drake.scenario.uncertainty import (
+        certify_scenario,
+        parameter_term_from_zero,
+    )
+
+    path, result = two_link_identification
+    s = paper_with(path, regressor="automatic_base", theta_hat0="")
+    s.controller.Gamma = [1.0]
+    s.uncertainty = UncertaintyConfig(bodies=0.3, identified=path.name)
+    prepared = prepare(s)
+    certificate = certify_scenario(prepared)["tan"]
+    term = certificate.parts["parameter"]
+    assert term < 1e-2 * parameter_term_from_zero(prepared)
+    assert any("ellipsoid" in line for line in certificate.sampled)
+    # The drawn true arm of the identification lies in it: its term is below.
+    rng = np.random.default_rng(40)  # the fixture's draw, made again
+    plant = make_plant("two_link_direct_drive")
+    truth = result.base.theta_map @ JointTorqueRegressor(plant).parameters(
+        true_arm(plant, rng, payload=0.5)
+    )
+    start = prepared.theta_hat0
+    assert 0.5 * (truth - start) @ (truth - start) <= term

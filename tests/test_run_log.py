@@ -19,7 +19,6 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces
 
 from blf_drake.cli.main import main
-from blf_drake.cli.run_command import simulation_run_log
 from blf_drake.hardware.loop import HardwareLoop
 from blf_drake.hardware.records import LOG_FORMAT, write_log
 from blf_drake.hardware.setup import MakeHardwareSetup
@@ -28,6 +27,7 @@ from blf_drake.model import run_log
 from blf_drake.model.arms import add_arm
 from blf_drake.model.run_log import FORMAT, RunLog, check_log_against, load
 from blf_drake.scenario import find_scenario, load_scenario, prepare, run_design
+from blf_drake.scenario.run_logs import simulation_run_log
 from blf_drake.systems.faults import noise_sample
 
 N, NAMES, UNITS = 6, ["joint_1", "joint_2"], [("rad", "N*m")] * 2

@@ -16,7 +16,7 @@ from blf_drake.cli.identify_command import add_identify_parser
 from blf_drake.design.assess import DEFAULT_MARGIN
 from blf_drake.scenario import shipped_scenarios
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_WRITE_FAILED = 0, 1, 2, 3
 
 
 PROG = "python -m blf_drake"
@@ -30,8 +30,12 @@ exit status:
      simulation failed (max-period: in the run without sampling, T = 0;
      sweep: in any run, or runs the machinery could not run, listed;
      hardware: the loop stopped at the barrier or by its watchdog)
-  2  bad input (arguments, scenario, output paths): one line on stderr,
-     nothing simulated
+  2  bad input (arguments, scenario, output paths, a sweep file another
+     sweep is writing): one line on stderr, nothing simulated
+  3  an output could not be written (disk full, an I/O error, /dev/full):
+     one line on stderr naming the option and the path; every file is
+     written whole or not at all, so the one there before is left as it
+     was, and the outputs written before it are kept
   130  interrupted (Ctrl-C): a sweep keeps every finished run on disk, the
      hardware loop its log
 
@@ -327,7 +331,8 @@ def add_hardware_parsers(commands, common: dict, scenario_help: str) -> None:
             "(1 kHz), against Drake's iiwa or Panda driver over LCM: no command "
             "in the first 0.25 s; stops commanding when the trajectory ends, a "
             "measured |e_i| reaches Δ_i, no status comes for --watchdog s, or "
-            "Ctrl-C. Exit 0 done, 1 stopped, 2 bad input, 130 Ctrl-C."
+            "Ctrl-C. Exit 0 done, 1 stopped, 2 bad input, 3 an output not "
+            "written, 130 Ctrl-C."
         ),
         **common,
     )

@@ -17,6 +17,7 @@ import numpy as np
 from pydrake.multibody.tree import BodyIndex
 
 from blf_drake.analysis.metrics import CAP_NOTE, joints_at_cap
+from blf_drake.atomic_files import write_file
 from blf_drake.model.uncertainty import ArmBox
 from blf_drake.scenario import ScenarioError, load_scenario, prepare
 from blf_drake.scenario.uncertainty import certify_scenario, uncertainty_box
@@ -90,8 +91,8 @@ def certify_command(args: argparse.Namespace) -> int:
     for note in notes:
         print(note)
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(
+        write_file(
+            args.json,
             json.dumps(
                 {
                     "scenario": scenario.name,
@@ -99,7 +100,7 @@ def certify_command(args: argparse.Namespace) -> int:
                     "designs": {n: c.json() for n, c in certificates.items()},
                 },
                 indent=2,
-            )
+            ),
         )
         print(f"wrote {args.json}")
     return 0

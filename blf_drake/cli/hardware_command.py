@@ -5,7 +5,9 @@ the scenario's law against a robot over LCM (:mod:`blf_drake.hardware`).
 Exit status: 0 the trajectory ran to its end; 1 the run was stopped (the
 watchdog, the barrier, a message that does not decode), with one line on
 stderr saying what happened and when; 2 bad input, refused before anything
-is sent; 130 Ctrl-C. The log and the report are written in every case.
+is sent; 3 the log or the report could not be written (one line naming it;
+each file is written whole or not at all); 130 Ctrl-C. The log and the
+report are written in every case.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import argparse
 import json
 import sys
 
+from blf_drake.atomic_files import write_file
 from blf_drake.cli.arguments import PROG
 from blf_drake.cli.output_paths import check_output_path
 from blf_drake.hardware.loop import RunHardware
@@ -46,7 +49,7 @@ def hardware(args: argparse.Namespace) -> int:
         write_log(args.log, setup, result)
         print(f"wrote {args.log}")
     if args.json is not None:
-        args.json.write_text(json.dumps(report, indent=2) + "\n")
+        write_file(args.json, json.dumps(report, indent=2) + "\n")
         print(f"wrote {args.json}")
     timing = report["timing"]
     if timing["ticks"]:

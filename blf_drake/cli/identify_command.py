@@ -17,6 +17,7 @@ import argparse
 import json
 from pathlib import Path
 
+from blf_drake.atomic_files import write_file
 from blf_drake.identification.consistent import PRIOR_WEIGHT
 from blf_drake.identification.filtering import FilterSettings
 from blf_drake.identification.identify import IdentificationSettings, identify
@@ -114,8 +115,7 @@ def identify_command(args: argparse.Namespace) -> int:
     report = result.json()
     _print_summary(scenario.name, report)
     if args.write:
-        args.write.parent.mkdir(parents=True, exist_ok=True)
-        args.write.write_text(json.dumps(report, indent=2))
+        write_file(args.write, json.dumps(report, indent=2))
         print(f"wrote {args.write}")
     if args.plots:
         from blf_drake.outputs.identification_plots import (

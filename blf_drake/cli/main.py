@@ -9,19 +9,28 @@ one line and exit status 2.
 The exit status is a contract (:data:`EXIT_STATUS`): 0 when every barrier
 design ended ``ok``, 1 when one did not (or a simulation failed), 2 for bad
 input, which prints one line to stderr before anything is simulated; output
-paths are checked then too (:mod:`.output_paths`).
+paths are checked then too (:mod:`.output_paths`); 3 when an output could not
+be written (:class:`~blf_drake.atomic_files.WriteError`, one line naming the
+option and the path).
 """
 
 from __future__ import annotations
 
 import sys
 
-from blf_drake.cli.arguments import EXIT_BAD_INPUT, EXIT_STATUS, PROG, parse_arguments
+from blf_drake.atomic_files import WriteError
+from blf_drake.cli.arguments import (
+    EXIT_BAD_INPUT,
+    EXIT_STATUS,
+    EXIT_WRITE_FAILED,
+    PROG,
+    parse_arguments,
+)
 from blf_drake.cli.certify_command import certify_command
 from blf_drake.cli.design_command import design_command
 from blf_drake.cli.hardware_command import hardware
 from blf_drake.cli.identify_command import identify_command
-from blf_drake.cli.output_paths import check_output_path, check_outputs
+from blf_drake.cli.output_paths import check_output_path, check_outputs, output_option
 from blf_drake.cli.period_command import max_period
 from blf_drake.cli.run_command import exit_status, run
 from blf_drake.cli.sim_robot_command import sim_robot
@@ -62,6 +71,13 @@ def main(argv=None) -> int:
     except ScenarioError as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except OSError as error:  # an output that became unwritable during the run
+    except WriteError as error:  # after the work: the disk full, an I/O error
+        print(
+            f"{PROG}: error: {output_option(args, error.filename)}: not written "
+            f"({error.strerror}); what it held before is kept",
+            file=sys.stderr,
+        )
+        return EXIT_WRITE_FAILED
+    except OSError as error:  # not an output's write (those are WriteError)
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -11,6 +11,7 @@ import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
+from blf_drake.atomic_files import write_file
 from blf_drake.cli.run_command import exit_status, load_scenario_args
 from blf_drake.outputs.tables import format_period_table
 from blf_drake.scenario import ScenarioError, prepare
@@ -89,8 +90,8 @@ def max_period(args: argparse.Namespace) -> int:
         searches = [_search_period(scenario, name, args) for name in designs]
     print(format_period_table(searches))
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(
+        write_file(
+            args.json,
             json.dumps(
                 {
                     "scenario": scenario.name,
@@ -98,7 +99,7 @@ def max_period(args: argparse.Namespace) -> int:
                     "designs": {s.design: dataclasses.asdict(s) for s in searches},
                 },
                 indent=2,
-            )
+            ),
         )
     # The statuses without sampling: what the continuous-time law did.
     return exit_status(prepared, ((s.design, s.trials[0][1]) for s in searches))

@@ -2,7 +2,8 @@
 [--log OUT.npz]``: every design of a scenario run, the comparison table
 printed, the JSON report (keys in :data:`blf_drake.analysis.metrics.REPORT_KEYS`,
 a contract), figures, a Meshcat recording and a run log
-(:mod:`blf_drake.model.run_log`, :func:`simulation_run_log`) written; and the
+(:mod:`blf_drake.model.run_log`,
+:func:`blf_drake.scenario.run_logs.simulation_run_log`) written; and the
 exit status every command shares (:func:`exit_status`).
 """
 
@@ -13,8 +14,8 @@ import json
 import sys
 from collections.abc import Iterable
 
+from blf_drake.atomic_files import write_file
 from blf_drake.cli.arguments import EXIT_FAILED, EXIT_OK, PROG
-from blf_drake.model.run_log import RunLog
 from blf_drake.outputs.tables import certificate_notes, format_table
 from blf_drake.scenario import (
     PreparedScenario,
@@ -25,6 +26,7 @@ from blf_drake.scenario import (
     report_design,
     run_design,
 )
+from blf_drake.scenario.run_logs import simulation_run_log
 from blf_drake.systems.simulation import SimulationResult
 
 
@@ -70,6 +72,12 @@ def run(args: argparse.Namespace) -> int:
         f"{scenario.regressor} ({len(prepared.gains.Gamma)} parameters), "
         f"{scenario.duration:g} s"
     )
+    if getattr(prepared.trajectory, "condition_number", None) is not None:
+        print(
+            f"excitation: cond(W) = {prepared.trajectory.condition_number:.4g} over "
+            f"one {prepared.trajectory.period:g} s period (base regressor, columns "
+            "scaled to unit norm)"
+        )
     if prepared.rho_estimate is not None:
         rho = prepared.rho_estimate
         print(
@@ -103,9 +111,9 @@ def run(args: argparse.Namespace) -> int:
         if rep["message"]:
             print(f"{name}: {rep['message']}")
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(
-            json.dumps({"scenario": scenario.name, "designs": reports}, indent=2)
+        write_file(
+            args.json,
+            json.dumps({"scenario": scenario.name, "designs": reports}, indent=2),
         )
     if args.plots:
         from blf_drake.outputs import (
@@ -124,39 +132,6 @@ def run(args: argparse.Namespace) -> int:
     return status
 
 
-def simulation_run_log(
-    prepared: PreparedScenario, design: str, result: SimulationResult
-) -> tuple[RunLog, str]:
-    """The run log of one design's run, and which q, v it holds.
-
-    τ is the applied torque: what the plant's actuation input received, the
-    controller's output after the faults' torque limit (the loop logs the
-    saturated τ, :mod:`blf_drake.systems.faults`). q, v are the plant's
-    true state, except under measurement noise for the paper's designs,
-    whose logged e and r are at the state the controller read: there they
-    are that measured state, q̃ = qd − e, ṽ = qd' − (r − α e), what a robot
-    would log.
-    """
-    q, v, state = result.q, result.v, "true"
-    measured = (
-        prepared.faults.noisy
-        and design in prepared.designs
-        and result.e is not None
-        and result.r is not None
-    )
-    if measured:
-        e, r = result.e, result.r
-        q = result.qd - e
-        v = result.qd_dot - (r - prepared.gains.alpha * e)
-        state = "measured"
-    if result.tau is None:
-        raise ValueError(f"the run of {design} logged no τ")
-    log = RunLog.ForPlant(
-        prepared.plant, result.t, q, v, result.tau, "applied", "simulation"
-    )
-    return log, state
-
-
 def write_run_log(
     path, prepared: PreparedScenario, design: str, result: SimulationResult
 ) -> bool:
@@ -167,8 +142,7 @@ def write_run_log(
     except ValueError as error:
         print(f"{PROG}: --log {path}: not written: {error}", file=sys.stderr)
         return False
-    path.parent.mkdir(parents=True, exist_ok=True)
-    log.save(path)
+    log.save(path)  # its folder created, whole or not at all
     print(
         f"wrote {path} ({design}: {log.num_samples} samples, {state} q and v, "
         "applied τ)"

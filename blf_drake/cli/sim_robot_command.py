@@ -3,7 +3,8 @@
 behind its driver, publishing its status every 1 ms
 (:mod:`blf_drake.hardware.sim_robot`), until SIGINT or SIGTERM or
 ``--duration`` of simulated time. Exit status 0, 1 if its driver aborted
-(a command inside the start guard), 2 bad input.
+(a command inside the start guard), 2 bad input, 3 its report could not be
+written.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import json
 import signal
 import sys
 
+from blf_drake.atomic_files import write_file
 from blf_drake.cli.arguments import PROG
 from blf_drake.hardware.setup import MakeHardwareSetup
 from blf_drake.hardware.sim_robot import RunSimulatedRobot
@@ -47,7 +49,7 @@ def sim_robot(args: argparse.Namespace) -> int:
     )
     report = robot.Report()
     if args.json is not None:
-        args.json.write_text(json.dumps(report, indent=2) + "\n")
+        write_file(args.json, json.dumps(report, indent=2) + "\n")
     print(
         f"sim-robot: {report['steps']} steps to t = {report['time']:g} s, "
         f"{report['commands']} commands, {report['hold_ticks']} ticks held"

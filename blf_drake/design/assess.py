@@ -24,9 +24,9 @@ from blf_drake.design import linearization
 from blf_drake.design.linearization import LoopSamples
 from blf_drake.design.load import (
     initial_errors,
+    initial_estimates,
     load_of,
     peak_error,
-    theta_hat0_scales,
 )
 from blf_drake.law.barriers import GainDesign
 from blf_drake.law.control_law import (
@@ -104,12 +104,13 @@ def initial_lyapunov(
     """The largest V(0) over the initial errors and θ̂(0) the runs start from.
 
     V(0) = ½ r0ᵀ M(q0) r0 + barrier term + ½ θ̃ᵀ Γ⁻¹ θ̃ (eq. 25 or 34), with
-    r0 = qd'(0) − v0 + α e0 and θ̃ = (1 − s) θ of the nominal arm, s the
-    scenario's θ̂(0) scale (or the sweep's range). Each term is largest at a
-    corner of the box of e0 (convex in e0 for M fixed; M(q0) is taken at
-    the corner), and the θ̃ term at an end of the range of s.
+    r0 = qd'(0) − v0 + α e0 and θ̃ = θ − θ̂(0), θ of the nominal arm, θ̂(0)
+    the scenario's scale × θ (or the sweep's range) or its identification.
+    Each term is largest at a corner of the box of e0 (convex in e0 for M
+    fixed; M(q0) is taken at the corner), and the θ̃ term at an end of the
+    range of s.
     """
-    s, plant = prepared.scenario, prepared.plant
+    plant = prepared.plant
     context = plant.CreateDefaultContext()
     qd0, qd_dot0, _ = prepared.trajectory.Eval(0.0)
     alpha = prepared.gains.alpha
@@ -120,8 +121,8 @@ def initial_lyapunov(
         barrier = max(barrier, design.potential(e0))
     theta = samples.theta
     adaptation = max(
-        0.5 * ((1.0 - scale) * theta) @ ((1.0 - scale) * theta / prepared.gains.Gamma)
-        for scale in theta_hat0_scales(s)
+        0.5 * (theta - start) @ ((theta - start) / prepared.gains.Gamma)
+        for start in initial_estimates(prepared, theta)
     )
     parts = {"kinetic": kinetic, "barrier": barrier, "adaptation": adaptation}
     return {"V0": kinetic + barrier + adaptation, "parts": parts}
@@ -132,13 +133,13 @@ def initial_torque(
 ) -> np.ndarray:
     """max |τ_i(0)| of the law over the initial errors and θ̂(0) (eq. 18):
     exact, as τ(0) depends on e(0), ė(0) and θ̂(0) only."""
-    s = prepared.scenario
     _, qd_dot0, _ = prepared.trajectory.Eval(0.0)
     peak = np.zeros(len(qd_dot0))
-    for e0, scale in itertools.product(initial_errors(prepared), theta_hat0_scales(s)):
+    starts = initial_estimates(prepared, samples.theta)
+    for e0, start in itertools.product(initial_errors(prepared), starts):
         r0 = qd_dot0 - prepared.v0 + prepared.gains.alpha * e0
         tau = control_torque(
-            prepared.gains, samples.Yd0, scale * samples.theta, e0, r0, design.gain(e0)
+            prepared.gains, samples.Yd0, start, e0, r0, design.gain(e0)
         )
         peak = np.maximum(peak, np.abs(tau))
     return peak

@@ -21,6 +21,7 @@ from blf_drake.design.linearization import LoopSamples
 from blf_drake.law.barriers import GainDesign
 from blf_drake.scenario import PreparedScenario
 from blf_drake.scenario.schema import Scenario, ScenarioError
+from blf_drake.systems.diagram import MakeRegressor
 
 
 def initial_errors(prepared: PreparedScenario) -> np.ndarray:
@@ -43,12 +44,39 @@ def theta_hat0_scales(s: Scenario) -> list[float]:
     return list(s.sweep.theta_hat0_scale) or [s.theta_hat0_scale]
 
 
+def initial_estimates(prepared: PreparedScenario, theta: np.ndarray) -> list:
+    """The θ̂(0) the runs start from: the identification's (``theta_hat0:``),
+    or each scale of :func:`theta_hat0_scales` × ``theta`` (the nominal θ)."""
+    if prepared.identified is not None:
+        return [prepared.theta_hat0]
+    return [scale * theta for scale in theta_hat0_scales(prepared.scenario)]
+
+
+def missed_torque(prepared: PreparedScenario, samples: LoopSamples) -> np.ndarray:
+    """max over the trajectory and the θ̂(0) of |Yd (θ − θ̂(0))| per joint:
+    the torque θ̂(0) misses, θ the nominal arm's."""
+    s = prepared.scenario
+    if prepared.identified is None:
+        miss = max(abs(1.0 - scale) for scale in theta_hat0_scales(s))
+        return miss * np.max(np.abs(samples.tau), axis=0)
+    regressor = MakeRegressor(prepared.plant, s.regressor)
+    error = samples.theta - prepared.theta_hat0
+    return np.max(
+        [
+            np.abs(regressor.calc(*prepared.trajectory.Eval(float(t))) @ error)
+            for t in samples.times
+        ],
+        axis=0,
+    )
+
+
 @dataclasses.dataclass(frozen=True)
 class Load:
     """What the errors must carry before θ̂ has learned, per joint.
 
     ``torque``: L_i = max_t |(1 − s) ID_i(qd, qd', qd'')|, the trajectory's
-    torque the estimate θ̂(0) = s θ misses, taken as a step at t = 0 and
+    torque the estimate θ̂(0) = s θ misses (|Yd (θ − θ̂(0))| for an
+    identified θ̂(0), :func:`missed_torque`), taken as a step at t = 0 and
     held (θ̂ learning it is left out: conservative). ``e0``: rows of initial
     |e_i(0)| (aligned with the load: the worst); ``speed``: |ė_i(0)|;
     ``inertia``: max_t M_ii; ``hold``: the largest |e_i|/Δ_i allowed.
@@ -66,7 +94,6 @@ def load_of(
 ) -> Load:
     """The :class:`Load` of ``prepared``; ``hold`` by default halfway from
     the largest initial |e_i(0)|/Δ_i to 1."""
-    s = prepared.scenario
     e0 = np.unique(np.abs(initial_errors(prepared)), axis=0)
     reach = float(np.max(e0 / prepared.Delta))
     hold = 0.5 * (1.0 + reach) if hold is None else hold
@@ -75,10 +102,9 @@ def load_of(
             f"hold = {hold:g}: must be in (max |e_i(0)|/Δ_i = {reach:.3g}, 1): the "
             "errors start there"
         )
-    miss = max(abs(1.0 - scale) for scale in theta_hat0_scales(s))
     _, qd_dot0, _ = prepared.trajectory.Eval(0.0)
     return Load(
-        torque=miss * np.max(np.abs(samples.tau), axis=0),
+        torque=missed_torque(prepared, samples),
         e0=e0,
         speed=np.abs(qd_dot0 - prepared.v0),
         inertia=np.max([np.diag(M) for M in samples.M], axis=0),

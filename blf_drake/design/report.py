@@ -19,9 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
+from blf_drake.atomic_files import write_file
 from blf_drake.design.assess import Assessment
 from blf_drake.design.gains import DESIGNS, DesignResult
-from blf_drake.scenario.uncertainty import certify_scenario
+from blf_drake.scenario.uncertainty import certify_scenario, parameter_term_from_zero
 
 #: The keys every design's JSON entry has (a contract).
 CONTRACT_KEYS = (
@@ -148,12 +149,18 @@ def a_priori_lines(result: DesignResult) -> list[str]:
             f"|e_i|/Δ_i <= {ratio[worst]:.4f} (joint {worst + 1}); "
             "python -m blf_drake certify says what is proven and what sampled"
         )
+    if lines and result.prepared.identified is not None:
+        zero = parameter_term_from_zero(result.prepared)
+        lines.append(
+            f"parameter term of V(0) over the set: {c.parts['parameter']:.4g} from "
+            f"the identification ({result.prepared.identified.path}), "
+            f"{zero:.4g} from θ̂(0) = 0"
+        )
     return lines
 
 
 def write_json(result: DesignResult, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(result_json(result), indent=2) + "\n")
+    write_file(path, json.dumps(result_json(result), indent=2) + "\n")
 
 
 # ------------------------------------------------------------------ table

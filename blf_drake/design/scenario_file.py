@@ -18,11 +18,12 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_data
 from pydrake.multibody.parsing import ModelDirectives
 
+from blf_drake.atomic_files import WriteError, write_file
 from blf_drake.design.gains import DESIGNS, DesignResult
 from blf_drake.design.report import certified_text, plain, vector_text
 from blf_drake.model.arms import shipped_models
 from blf_drake.scenario import prepare
-from blf_drake.scenario.loading import load_scenario
+from blf_drake.scenario.loading import parse_scenario
 from blf_drake.scenario.schema import DesignConfig, Scenario
 from blf_drake.scenario.shape import yaml_fields
 
@@ -75,6 +76,12 @@ def scenario_data(scenario: Scenario, folder: Path) -> dict:
             name: _moved(path, source, folder)
             for name, path in data["package_map"].items()
         }
+    if data.get("theta_hat0"):
+        data["theta_hat0"] = _moved(data["theta_hat0"], source, folder)
+    if data.get("uncertainty", {}).get("identified"):
+        data["uncertainty"]["identified"] = _moved(
+            data["uncertainty"]["identified"], source, folder
+        )
     data["trajectory"] = _trajectory_data(scenario.trajectory)
     knots = data["trajectory"].get("knots_file")
     if knots:
@@ -230,13 +237,22 @@ def scenario_yaml(result: DesignResult, folder: Path) -> str:
 
 
 def write_scenario(result: DesignResult, path: Path) -> None:
-    """Writes the designed scenario and checks that it loads to the same gains."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(scenario_yaml(result, path.parent.absolute()))
-    again = prepare(load_scenario(str(path)))
+    """Writes the designed scenario once it is checked to load to the same
+    gains, whole or not at all (:mod:`blf_drake.atomic_files`): a file
+    already at ``path`` is replaced only by a good one."""
+    folder = path.parent.absolute()
+    try:  # (there first: its paths are relative to it, and resolved through it)
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise WriteError(error.errno, error.strerror, str(path)) from None
+    text = scenario_yaml(result, folder)
+    again = parse_scenario(text)  # as load_scenario would read it from path
+    again.name, again.folder = path.stem, str(folder)
+    again = prepare(again)
     mine = result.prepared
     same = again.gains.kn == mine.gains.kn and all(
         np.array_equal(again.designs[n].k, mine.designs[n].k) for n in DESIGNS
     )
     if not same:
         raise RuntimeError(f"{path}: does not load back to the designed gains")
+    write_file(path, text)

@@ -42,6 +42,7 @@ import numpy as np
 
 from blf_drake.analysis.metrics import design_report
 from blf_drake.analysis.premises import PREMISES
+from blf_drake.atomic_files import replacing
 from blf_drake.hardware.loop import HardwareRunResult
 from blf_drake.hardware.setup import HardwareSetup
 from blf_drake.hardware.timing import TIMING_KEYS
@@ -163,5 +164,5 @@ def write_log(path: str | Path, setup: HardwareSetup, run: HardwareRunResult) ->
         units=arm_units(plant),
         source=setup.robot.name,
     )
-    with open(path, "wb") as stream:
+    with replacing(path) as stream:  # whole or not at all
         np.savez(stream, **(run_log | hardware))

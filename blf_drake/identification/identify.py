@@ -118,6 +118,7 @@ class Identification:
             "theta_base": self.theta_base.tolist(),
             "base_parameter_names": list(self.base.parameter_names),
             "covariance": ls.covariance.tolist(),
+            "covariance_inflation": ls.covariance_inflation,
             "ellipsoid": ls.ellipsoid(self.settings.confidence),
             "torque_rms": self.torque_rms(),
             "condition_number": ls.condition_number,

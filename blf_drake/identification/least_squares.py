@@ -4,10 +4,13 @@ determine them.
 With the stacked rows W θ_b = y (:mod:`.samples`), each joint's rows are
 weighted by 1/σ_i, σ_i the RMS of its residual after an unweighted fit
 (joints differ in torque scale and noise; Gautier's weighted least
-squares). The covariance of θ̂_b is s² (Wᵀ Σ⁻¹ W)⁻¹ with s² the weighted
-residual's variance per degree of freedom; the samples are filtered and
-so correlated in time, which this formula does not count: read it as a
-lower bound on the spread.
+squares). The covariance of θ̂_b is f s² (Wᵀ Σ⁻¹ W)⁻¹ with s² the
+weighted residual's variance per degree of freedom and f ≥ 1 the
+residual's integrated autocorrelation time in samples (1 + 2 Σ ρ_k over the
+lags k until ρ_k first drops to 0 or below, the mean over joints): the
+samples are filtered, so neighbours are correlated, and f counts how many
+of them make one independent sample. With the filter's correlation left
+out the ellipsoid would be too small by about √f.
 
 Identifiability: the singular values of W with unit columns (units do not
 decide it). Those below :data:`IDENTIFIABLE_RTOL` × the largest are
@@ -43,6 +46,8 @@ class LeastSquaresFit:
     #: cond of the fitted rows with unit columns, and their singular values.
     condition_number: float
     singular_values: np.ndarray
+    #: f, the factor the covariance counts for correlated residuals.
+    covariance_inflation: float = 1.0
 
     def ellipsoid(self, confidence: float = CONFIDENCE) -> dict:
         """{θ_b : (θ_b − c)ᵀ S⁻¹ (θ_b − c) ≤ 1}, S = χ²_r(confidence) P."""
@@ -102,8 +107,30 @@ def weighted_least_squares(
     Ww = (Y * weight[None, :, None]).reshape(K * n, r)
     yw = (tau * weight[None, :]).reshape(K * n)
     theta = np.linalg.lstsq(Ww, yw, rcond=None)[0]
-    s2 = float(np.sum((yw - Ww @ theta) ** 2) / (K * n - r))
+    weighted_residual = yw - Ww @ theta
+    s2 = float(np.sum(weighted_residual**2) / (K * n - r))
+    inflation = correlation_time(weighted_residual.reshape(K, n))
     _, R = np.linalg.qr(Ww)
     R_inv = np.linalg.solve(R, np.eye(r))
-    covariance = s2 * (R_inv @ R_inv.T)
-    return LeastSquaresFit(theta, covariance, sigma, condition, singular_values)
+    covariance = inflation * s2 * (R_inv @ R_inv.T)
+    return LeastSquaresFit(
+        theta, covariance, sigma, condition, singular_values, inflation
+    )
+
+
+def correlation_time(residual: np.ndarray) -> float:
+    """f = 1 + 2 Σ_k ρ_k of each column of ``residual`` (K, n) over the lags
+    until ρ_k first is ≤ 0, the mean over the columns, at least 1."""
+    K = len(residual)
+    times = []
+    for x in residual.T:
+        x = x - x.mean()
+        power = float(x @ x)
+        if power == 0.0:
+            continue
+        spectrum = np.fft.rfft(x, 2 * K)
+        rho = np.fft.irfft(spectrum * np.conj(spectrum))[:K] / power
+        stop = np.flatnonzero(rho[1:] <= 0.0)
+        lags = rho[1 : 1 + (stop[0] if stop.size else K - 1)]
+        times.append(1.0 + 2.0 * float(np.sum(lags)))
+    return max(1.0, float(np.mean(times))) if times else 1.0

@@ -56,6 +56,7 @@ import numpy as np
 from numpy.lib import format as npy_format
 from pydrake.multibody.plant import MultibodyPlant
 
+from blf_drake.atomic_files import replacing
 from blf_drake.model.limits import joint_units, velocity_joint_names
 
 #: The value of the ``run_log_format`` key this version reads and writes.
@@ -118,8 +119,9 @@ class RunLog:
         return run_log_arrays(**{f.name: getattr(self, f.name) for f in fields})
 
     def save(self, path: str | Path) -> None:
-        """Writes the log to ``path`` as it is named (no ``.npz`` added)."""
-        with open(path, "wb") as stream:
+        """Writes the log to ``path`` as it is named (no ``.npz`` added),
+        whole or not at all (:mod:`blf_drake.atomic_files`)."""
+        with replacing(path) as stream:
             np.savez(stream, **self.arrays())
 
     def check_arm(self, plant: MultibodyPlant) -> None:
@@ -391,3 +393,7 @@ def _show(value, limit: int = 60) -> str:
 def _first_line(error: Exception) -> str:
     text = str(error).strip()
     return text.splitlines()[0] if text else type(error).__name__
+
+
+#: :func:`load` under the name ``blf_drake`` exports it by.
+load_run_log = load

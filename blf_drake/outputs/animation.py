@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import Meshcat, StartMeshcat
 
+from blf_drake.atomic_files import write_file
 from blf_drake.scenario import PreparedScenario, run_design
 from blf_drake.systems.simulation import SimulationResult
 
@@ -54,11 +55,9 @@ class Recording:
     html: str
 
     def save(self, path: Path | str) -> Path:
-        """Writes the page to ``path`` (folders created); returns the path."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.html, encoding="utf-8")
-        return path
+        """Writes the page to ``path`` (folders created), whole or not at all
+        (:mod:`blf_drake.atomic_files`); returns the path."""
+        return write_file(path, self.html)
 
 
 def record_run(

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from blf_drake.atomic_files import replacing
 from blf_drake.design.gains import DESIGNS, DesignResult
 
 
@@ -60,6 +61,7 @@ def write_design_figures(result: DesignResult, folder: Path) -> list[Path]:
     paths = []
     for name in DESIGNS:
         path = folder / f"{result.source}_design_{name}.png"
-        tradeoff_figure(result, name).savefig(path, dpi=120)
+        with replacing(path) as stream:  # whole or not at all
+            tradeoff_figure(result, name).savefig(stream, format="png", dpi=120)
         paths.append(path)
     return paths

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from blf_drake.atomic_files import replacing
 from blf_drake.identification.identify import Identification
 from blf_drake.model.limits import joint_units, velocity_joint_names
 
@@ -93,6 +94,7 @@ def write_identification_figures(result: Identification, folder: Path) -> list[P
         ("identify_residual.png", residual_figure),
     ):
         path = folder / name
-        make(result).savefig(path, dpi=110)
+        with replacing(path) as stream:  # whole or not at all
+            make(result).savefig(stream, format="png", dpi=110)
         paths.append(path)
     return paths

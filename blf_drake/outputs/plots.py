@@ -28,6 +28,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
 from blf_drake.analysis.metrics import lyapunov_rate_bound
+from blf_drake.atomic_files import replacing
 from blf_drake.law.control_law import ControlGains
 from blf_drake.model import limits
 from blf_drake.model.parameter_labels import (
@@ -256,6 +257,7 @@ def write_scenario_figures(
     paths = []
     for stem, fig in figures.items():
         path = folder / f"{stem}.png"
-        fig.savefig(path, dpi=DPI)
+        with replacing(path) as stream:  # whole or not at all
+            fig.savefig(stream, format="png", dpi=DPI)
         paths.append(path)
     return paths

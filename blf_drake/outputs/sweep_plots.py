@@ -17,6 +17,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
+from blf_drake.atomic_files import replacing
 from blf_drake.outputs.plot_layout import DPI, design_color
 from blf_drake.sweep.summary import mean_scale, worst_ratio
 
@@ -172,6 +173,7 @@ def write_sweep_figures(
     for stem, fig in figures.items():
         if fig is not None:
             path = folder / f"{stem}.png"
-            fig.savefig(path, dpi=DPI)
+            with replacing(path) as stream:  # whole or not at all
+                fig.savefig(stream, format="png", dpi=DPI)
             paths.append(path)
     return paths

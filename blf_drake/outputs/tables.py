@@ -141,7 +141,9 @@ def certificate_notes(
 ) -> list[str]:
     """Two lines per design whose certified bound reached the barrier gain's
     cap on some joint (:func:`blf_drake.analysis.metrics.joints_at_cap`): the
-    table's "1.0000" there is no margin, not a rounding."""
+    table's "1.0000" there is no margin, not a rounding; and where θ̂(0) is
+    identified, V(0)'s parameter term from it against θ̂(0) = 0 and the
+    nominal model."""
     lines = []
     for name, report in reports.items():
         joints = joints_at_cap(report, prepared.Delta)
@@ -152,6 +154,17 @@ def certificate_notes(
                 f"(1 − 1e-6) Δ_i (joint{'s' if len(joints) > 1 else ''} {which}):",
                 f"  {CAP_NOTE}",
             ]
+    terms = next(
+        (r["V0_parameter_term"] for r in reports.values() if "V0_parameter_term" in r),
+        None,
+    )
+    if terms is not None and prepared.identified is not None:
+        lines.append(
+            f"V(0)'s parameter term ½ θ̃ᵀΓ⁻¹θ̃ of the true arm: "
+            f"{terms['identified']:.4g} from the identification "
+            f"({prepared.identified.path}); θ̂(0) = 0 would give "
+            f"{terms['zero']:.4g}, the nominal model {terms['nominal']:.4g}"
+        )
     return lines
 
 

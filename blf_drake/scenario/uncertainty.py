@@ -16,7 +16,12 @@ import math
 
 import numpy as np
 
-from blf_drake.analysis.certificate import Certificate, InitialStates, certify
+from blf_drake.analysis.certificate import (
+    Certificate,
+    InitialStates,
+    certify,
+    parameter_term,
+)
 from blf_drake.analysis.chi_bound import check_rho_over
 from blf_drake.model.arms import moving_bodies, moving_body
 from blf_drake.model.dynamics import inverse_dynamics
@@ -215,3 +220,16 @@ def certify_scenario(prepared: PreparedScenario) -> dict[str, Certificate] | Non
         )
     prepared._certificates["all"] = certificates
     return certificates
+
+
+def parameter_term_from_zero(prepared: PreparedScenario) -> float:
+    """The parameter term of V̄(0) over the set's box had θ̂(0) been 0: what
+    an identification is measured against."""
+    regressor = MakeRegressor(prepared.plant, prepared.scenario.regressor)
+    bound, _ = parameter_term(
+        uncertainty_box(prepared),
+        regressor,
+        np.zeros(regressor.num_parameters),
+        prepared.gains.Gamma,
+    )
+    return bound.value

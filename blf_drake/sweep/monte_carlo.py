@@ -236,7 +236,8 @@ def run_sweep(
     With ``path`` (a JSON lines file, :mod:`blf_drake.sweep.records`),
     every record is appended as soon as its task finishes, and the (run,
     design) already there are not run again: a resume, or an extension to
-    more runs, of the same experiment only (another's file is refused). A
+    more runs, of the same experiment only (another's file is refused, and
+    so is a file another sweep is writing: the file is locked). A
     failure of the machinery is no record: the task is retried, and what
     could not be run raises :class:`SweepIncompleteError` at the end.
     """
@@ -268,11 +269,18 @@ def run_sweep(
     else:
         observer = _Finished(progress)
     out = None if path is None else SweepFile(path, sweep_header(scenario, settings))
-    records = [] if out is None else out.read()
-    done = {Task(r["run"], r["design"]) for r in records}
-    every = [Task(run, name) for run in range(runs) for name in names]
-    tasks = [task for task in every if task not in done]
-    observer.started(len(every) - len(tasks), len(tasks))
+    if out is not None:
+        out.lock()  # a second sweep on the file is refused here, naming this one
+    try:
+        records = [] if out is None else out.read()
+        done = {Task(r["run"], r["design"]) for r in records}
+        every = [Task(run, name) for run in range(runs) for name in names]
+        tasks = [task for task in every if task not in done]
+        observer.started(len(every) - len(tasks), len(tasks))
+    except BaseException:
+        if out is not None:
+            out.close()  # the lock let go
+        raise
 
     def keep(record: dict) -> None:
         task = Task(record["run"], record["design"])
