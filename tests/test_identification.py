@@ -217,6 +217,26 @@ def test_identify_cli_writes_the_contract_and_refuses_another_arms_log(tmp_path)
     assert refused.returncode == 2
     assert refused.stderr.count("\n") == 1
     assert str(path) in refused.stderr
+    still = tmp_path / "still.npz"  # joint 2 never moves
+    moving = np.array([True, False])
+    make_log(plant, true_arm(plant, rng), rng, duration=20.0, moving=moving).save(still)
+    refused = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "blf_drake",
+            "identify",
+            str(still),
+            "--scenario",
+            "paper",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert refused.returncode == 2
+    assert refused.stderr.count("\n") == 1
+    assert "base parameters are not identifiable" in refused.stderr
 
 
 def test_the_95_percent_ellipsoid_holds_the_truth_about_95_percent_of_the_time():

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
+from threadpoolctl import threadpool_limits
 
 from blf_drake.identification.consistent import (
     PRIOR_WEIGHT,
@@ -153,6 +154,14 @@ def identify(
     checked against the plant by the caller. The plant's default parameters
     are the nominal ones (the prior, and a sensor log's reflected inertias).
     ``base``: the plant's base regressor, if already built."""
+    # One BLAS thread: the fit's matrices (10⁴ × 10² at most) gain nothing
+    # from two, and on a loaded 2-core machine OpenBLAS's waiting threads
+    # made the same fit 11x slower (6.4 s against 0.58 s on the iiwa14).
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _identify(logs, plant, settings, arm, base)
+
+
+def _identify(logs, plant, settings, arm, base) -> Identification:
     start = time.perf_counter()
     full = JointTorqueRegressor(plant)
     base = base or JointTorqueRegressor(plant, base=True)

@@ -14,7 +14,13 @@
 - :mod:`.true_arm`: how the simulated arm differs from the nominal one;
 - :mod:`.parameter_labels`: what each entry of θ is, in words and units;
 - :mod:`.trajectories`: desired trajectories qd(t) (a sine ramp, any Drake
-  Trajectory, cubic knots).
+  Trajectory, cubic knots); :mod:`.excitation` (with
+  :mod:`.excitation_design`, :mod:`.excitation_search`): the Fourier
+  excitation an arm is identified from;
+- :mod:`.run_log`: the run log format (a contract); :mod:`.identified`:
+  an identification's result file read back (a contract);
+  :mod:`.full_parameters`: the full parameters as an arm (written into a
+  context, each body's pseudo-inertia).
 
 Uses: :mod:`blf_drake.law`, Drake's multibody and trajectories. No systems,
 no simulation.

@@ -19,6 +19,29 @@ def _grid(n: int) -> tuple[int, int]:
     return -(-n // cols), cols
 
 
+def _held_out_axis(result: Identification) -> tuple[np.ndarray, np.ndarray]:
+    """(x, gap mask): each held-out sample's time, the logs one after the
+    other; True before a sample where a block starts (lines break there)."""
+    s = result.samples
+    x = np.asarray(s.t_test, dtype=float).copy()
+    offset = 0.0
+    for k in np.unique(s.log_test):
+        mine = s.log_test == k
+        x[mine] += offset - x[mine].min() if k else 0.0
+        offset = x[mine].max() + 1.0
+    step = np.diff(x)
+    gap = (
+        np.r_[False, step > 2.0 * np.median(step)] if len(x) > 1 else np.zeros(1, bool)
+    )
+    return x, gap
+
+
+def _broken(x: np.ndarray, y: np.ndarray, gap: np.ndarray):
+    """x, y with NaN inserted at the gaps, so that blocks are not joined."""
+    where = np.flatnonzero(gap)
+    return np.insert(x, where, np.nan), np.insert(y, where, np.nan)
+
+
 def held_out_torque_figure(result: Identification) -> Figure:
     """τ measured (filtered) and Y_b θ̂_b per joint, at the held-out samples."""
     plant = result.full.plant
@@ -28,12 +51,13 @@ def held_out_torque_figure(result: Identification) -> Figure:
     rows, cols = _grid(len(names))
     fig = Figure(figsize=(5.0 * cols, 2.0 * rows + 0.8), layout="constrained")
     axes = np.atleast_1d(fig.subplots(rows, cols, sharex=True)).ravel()
-    index = np.arange(len(s.tau_test))
+    x, gap = _held_out_axis(result)
     for i, ax in enumerate(axes[: len(names)]):
-        ax.plot(index, s.tau_test[:, i], color="0.3", lw=1.2, label="measured")
         ax.plot(
-            index,
-            predicted[:, i],
+            *_broken(x, s.tau_test[:, i], gap), color="0.3", lw=1.2, label="measured"
+        )
+        ax.plot(
+            *_broken(x, predicted[:, i], gap),
             "--",
             color="tab:blue",
             lw=1.0,
@@ -45,7 +69,7 @@ def held_out_torque_figure(result: Identification) -> Figure:
         ax.set_visible(False)
     axes[0].legend(fontsize="small")
     for ax in axes[len(names) - cols : len(names)]:
-        ax.set_xlabel("held-out sample (blocks of every log, in order)")
+        ax.set_xlabel("t [s] of the held-out blocks (logs one after another)")
     fig.suptitle(f"{result.arm}: held-out torque, measured and predicted")
     return fig
 
@@ -59,7 +83,7 @@ def residual_figure(result: Identification) -> Figure:
     rows, cols = _grid(len(names))
     fig = Figure(figsize=(5.0 * cols, 2.0 * rows + 0.8), layout="constrained")
     axes = np.atleast_1d(fig.subplots(rows, cols, sharex=True)).ravel()
-    index = np.arange(len(s.tau_test))
+    x, gap = _held_out_axis(result)
     estimates = (
         ("consistent", result.theta_base, "tab:blue"),
         ("least squares", result.least_squares.theta_base, "tab:orange"),
@@ -69,8 +93,7 @@ def residual_figure(result: Identification) -> Figure:
         rms = np.sqrt(np.mean(residual**2, axis=0))
         for i, ax in enumerate(axes[: len(names)]):
             ax.plot(
-                index,
-                residual[:, i],
+                *_broken(x, residual[:, i], gap),
                 color=color,
                 lw=0.8,
                 label=f"{label} (RMS {rms[i]:.3g})",
