@@ -366,3 +366,29 @@ def test_the_command_line_has_the_design_command(capsys):
     with pytest.raises(SystemExit):
         main(["design", "--help"])
     assert "--write OUT.yaml" in capsys.readouterr().out
+
+
+def test_a_design_failing_its_own_conditions_is_not_written(
+    tmp_path, monkeypatch, capsys
+):
+    """With the effort limits ignored the designed τ(0) exceeds them: the
+    designer's own ``effort`` condition fails, so ``--write`` writes nothing
+    (status 1) unless ``--write-failing`` says to."""
+    monkeypatch.setattr(design, "C_GRID", np.logspace(-1.0, 4.0, 6))
+    source = write_paper_variant(tmp_path)
+    model = tmp_path / "models" / "arm.urdf"
+    text = model.read_text()
+    for d, e in ((5.3, 7.0), (1.1, 1.6)):
+        text = text.replace(
+            f'<dynamics damping="{d}"/>', TORQUE_LIMITS.format(d=d, e=e)
+        )
+    model.write_text(text)
+    out = tmp_path / "designed.yaml"
+    argv = [str(source), "--write", str(out), "--ignore-effort-limits"]
+    assert design_command(design_args(*argv)) == 1
+    assert not out.exists()
+    err = capsys.readouterr().err
+    assert "fails the designer's own effort" in err
+    assert "not written" in err
+    assert design_command(design_args(*argv, "--write-failing")) == 0
+    assert load_scenario(str(out)).controller.designs["tan"].k

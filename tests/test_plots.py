@@ -428,3 +428,33 @@ def test_the_table_gives_a_unit_per_cell_for_mixed_joints(three_link):
     j = int(np.argmax(rms))
     unit = "m" if j == 2 else "rad"
     assert f"{rms[j]:.2g} {unit} j{j + 1}" in row
+
+
+def test_the_a_priori_figure_draws_each_joints_bound_over_delta_and_every_run():
+    from blf_drake.outputs.sweep_plots import plot_a_priori_per_joint
+
+    Delta = [0.1, 0.05]
+    records = [
+        {
+            "run": k,
+            "design": "tan",
+            "report": {
+                "a_priori_e_bound": [0.08, 0.02],
+                "max_abs_e_over_delta": [0.1 * k, 0.05 * k],
+                "theorem_conditions_hold": k % 2 == 0,
+            },
+        }
+        for k in range(6)
+    ]
+    assert plot_a_priori_per_joint(records, ["tan"], "t", None) is None
+    fig = plot_a_priori_per_joint(records, ["tan"], "t", Delta)
+    ax = fig.axes[0]
+    bars = [c for c in ax.collections if c.get_label() == "a-priori bound over the set"]
+    heights = sorted(seg[0][1] for seg in bars[0].get_segments())
+    np.testing.assert_allclose(heights, [0.4, 0.8])  # 0.02/0.05, 0.08/0.1
+    dots = [line for line in ax.get_lines() if "runs)" in line.get_label()]
+    assert sum(len(line.get_ydata()) for line in dots) == 6 * 2
+    assert {line.get_label() for line in dots} == {
+        "conditions held (3 runs)",
+        "conditions did not hold (3 runs)",
+    }

@@ -307,6 +307,12 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
         "(default: halfway from the largest initial error to 1)",
     )
     parser.add_argument(
+        "--write-failing",
+        action="store_true",
+        help="write --write even where a designed gain fails one of the "
+        "designer's own conditions (otherwise nothing is written, status 1)",
+    )
+    parser.add_argument(
         "--ignore-effort-limits",
         action="store_true",
         help="let τ(0) at the worst initial error exceed the model's effort limits",

@@ -7,7 +7,9 @@ designed scenario, its JSON and figures written.
 from __future__ import annotations
 
 import argparse
+import sys
 
+from blf_drake.cli.arguments import EXIT_FAILED, PROG
 from blf_drake.cli.output_paths import check_outputs
 from blf_drake.design import report as design_report
 from blf_drake.design import scenario_file
@@ -16,7 +18,9 @@ from blf_drake.scenario import load_scenario
 
 
 def design_command(args: argparse.Namespace) -> int:
-    """Runs ``design``: prints the report, writes what was asked; returns 0.
+    """Runs ``design``: prints the report, writes what was asked; returns 0,
+    or 1 without writing ``--write`` where a designed gain fails one of the
+    designer's own conditions (unless ``--write-failing``).
 
     Raises ScenarioError for bad input (output paths are checked before
     anything is computed).
@@ -29,6 +33,24 @@ def design_command(args: argparse.Namespace) -> int:
         effort_limits=not args.ignore_effort_limits,
     )
     print(design_report.format_report(result))
+    failed = {
+        name: a.failed_conditions
+        for name, a in result.designs.items()
+        if a.failed_conditions
+    }
+    if args.write and failed and not args.write_failing:
+        for name, conditions in failed.items():
+            print(
+                f"design {name}: fails the designer's own "
+                f"{', '.join(conditions)} (the table above)",
+                file=sys.stderr,
+            )
+        print(
+            f"{PROG}: --write {args.write}: not written: a designed gain fails "
+            "its own conditions (--write-failing writes it anyway)",
+            file=sys.stderr,
+        )
+        return EXIT_FAILED
     if args.write:
         scenario_file.write_scenario(result, args.write)
         print(f"wrote {args.write}")

@@ -101,7 +101,15 @@ def sweep(args: argparse.Namespace) -> int:
         from blf_drake.outputs.sweep_plots import write_sweep_figures  # matplotlib
 
         title = f"{scenario.name}, {len({r['run'] for r in records})} runs"
-        for path in write_sweep_figures(records, designs, args.plots, title):
+        barriers = [d for d in designs if d in barrier_designs(prepared)]
+        for path in write_sweep_figures(
+            records,
+            designs,
+            args.plots,
+            title,
+            Delta=prepared.Delta,
+            a_priori_designs=barriers,
+        ):
             print(f"wrote {path}")
     status = exit_status(prepared, ((r["design"], record_status(r)) for r in records))
     if not_run:

@@ -97,6 +97,11 @@ class Assessment:
         """Whether every premise of the theorem holds (see :class:`Condition`)."""
         return all(c.holds for c in self.conditions.values() if c.theorem)
 
+    @property
+    def failed_conditions(self) -> list[str]:
+        """Every condition of the designer's that fails, the theorem's or not."""
+        return [name for name, c in self.conditions.items() if not c.holds]
+
 
 def initial_lyapunov(
     prepared: PreparedScenario, design: GainDesign, samples: LoopSamples

@@ -54,6 +54,10 @@ from blf_drake.model import limits
 from blf_drake.scenario import PreparedScenario, prepare
 from blf_drake.scenario.schema import DesignConfig, Scenario, ScenarioError
 
+#: Designs again with rho_r_max widened to REACH_MARGIN × √(2 V(0)/λmin(M))
+#: where the designed V(0) reaches past it, at most this many times.
+REACH_PASSES, REACH_MARGIN = 2, 1.1
+
 #: The c = λmin(Ke(0) α) scanned, then refined around the best.
 C_GRID = np.logspace(-2.0, 6.0, 41)
 
@@ -97,6 +101,7 @@ def design_gains(
     hold: float | None = None,
     effort_limits: bool = True,
     trajectory_samples: int = linearization.TRAJECTORY_SAMPLES,
+    _passes: int = 0,
 ) -> DesignResult:
     """Chooses k_i of log and tan, and kn, for ``source`` (module docstring).
 
@@ -109,7 +114,11 @@ def design_gains(
     misses the trajectory's torque (:class:`blf_drake.design.load.Load`;
     default halfway from the largest initial error to Δ).
     ``effort_limits=False`` lets τ(0) exceed the effort limits (they are
-    still reported).
+    still reported). Where the designed V(0) lets ‖r‖ reach past
+    ``rho_r_max`` (√(2 V(0)/λmin(M)) > rho_r_max, the condition
+    ``chi_region_covers_V0``), rho_r_max is widened to 1.1 × that reach and
+    the gains chosen again (at most twice), so that ρ1, ρ2 are estimated
+    over the region the certificate needs.
     """
     original = source.scenario if isinstance(source, PreparedScenario) else source
     scenario = copy.deepcopy(original)
@@ -188,15 +197,38 @@ def design_gains(
         )
         prepared = prepare(scenario)
         samples = scaled_samples(samples, gamma.scale)
+    designs = {
+        name: assess(prepared, name, samples, margin, search.load.hold)
+        for name in DESIGNS
+    }
+    reach = max(a.conditions["chi_region_covers_V0"].value for a in designs.values())
+    if reach > c.rho_r_max and _passes < REACH_PASSES:
+        # ρ was sampled on ‖r‖ ≤ rho_r_max, but V ≤ V(0) lets ‖r‖ reach
+        # further: estimate it there and choose the gains again.
+        widened = copy.deepcopy(original)
+        widened.controller.rho_r_max = round_up(REACH_MARGIN * reach)
+        result = design_gains(
+            widened,
+            margin=margin,
+            hold=hold,
+            effort_limits=effort_limits,
+            trajectory_samples=trajectory_samples,
+            _passes=_passes + 1,
+        )
+        result.notes.insert(
+            0,
+            f"rho_r_max {c.rho_r_max:g} -> {widened.controller.rho_r_max:g}: "
+            f"V <= V(0) reaches ‖r‖ = √(2 V(0)/λmin(M)) = {reach:.4g}, so ρ1, ρ2 "
+            "are estimated out to there",
+        )
+        result.source = original.name or "scenario"
+        return result
     return DesignResult(
         source=original.name or "scenario",
         scenario=scenario,
         prepared=prepared,
         samples=samples,
-        designs={
-            name: assess(prepared, name, samples, margin, search.load.hold)
-            for name in DESIGNS
-        },
+        designs=designs,
         given={
             name: assess(given_prepared, name, samples, margin, search.load.hold)
             if given_prepared is not None and name in given_prepared.designs

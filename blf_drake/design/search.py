@@ -35,6 +35,10 @@ from blf_drake.scenario.uncertainty import RHO_ARMS, uncertainty_box
 DESIGNS = ("log", "tan")
 #: Golden-section steps of the refinement (the bracket shrinks 0.618×).
 REFINE_STEPS = 12
+#: τ(0) of a feasible trial stays this fraction below the effort limits, so
+#: that the gains rounded up for the file (3 to 4 digits) keep within them:
+#: without it the designed iiwa14 tan came to 1.0045 × the limit.
+EFFORT_MARGIN = 0.01
 
 
 @dataclasses.dataclass
@@ -131,7 +135,10 @@ class GainSearch:
             for name, K in Ke0.items()
         }
         feasible = all(
-            np.all(initial_torque(trial, design, self._samples) <= self._effort)
+            np.all(
+                initial_torque(trial, design, self._samples)
+                <= (1.0 - EFFORT_MARGIN) * self._effort
+            )
             for design in trial.designs.values()
         )
         return {"kn": g.kn, "R": R, "Ke0": Ke0, "rates": rates, "feasible": feasible}

@@ -5,7 +5,9 @@ Per design, over the runs that have a report: the empirical distribution
 (:func:`plot_ecdf`), the same split by whether the theorem's conditions held
 on the run (:func:`plot_ecdf_by_conditions`), and that ratio against the
 mean of the run's drawn true-parameter scales
-(:func:`plot_ratio_against_scale`). Built without pyplot, as
+(:func:`plot_ratio_against_scale`); with an ``uncertainty:`` set, each
+run's per-joint maxima against the a-priori bound
+(:func:`plot_a_priori_per_joint`). Built without pyplot, as
 :mod:`blf_drake.outputs.plots` builds its figures.
 """
 
@@ -156,18 +158,97 @@ def plot_ratio_against_scale(
     return fig
 
 
+def plot_a_priori_per_joint(
+    records: Sequence[dict], designs: Sequence[str], title: str, Delta
+) -> Figure | None:
+    """Per barrier design and joint: every run's max |e_i|/Δ_i (a dot,
+    coloured by whether the theorem's conditions held) and the a-priori
+    bound over the scenario's ``uncertainty:`` set over Δ_i (a bar: the same
+    for every run). None where no run has an a-priori bound."""
+    shown = []
+    for design in designs:
+        runs = [
+            r
+            for r in _reported(records, design)
+            if r["report"].get("a_priori_e_bound") is not None
+        ]
+        if runs:
+            shown.append((design, runs))
+    if not shown or Delta is None:
+        return None
+    n = len(Delta)
+    fig = Figure(figsize=(7.0, 3.4 * len(shown)), layout="constrained")
+    axes = fig.subplots(len(shown), 1, squeeze=False).ravel()
+    for ax, (design, runs) in zip(axes, shown, strict=True):
+        for held, (label, color, marker) in CONDITIONS.items():
+            mine = [
+                r for r in runs if r["report"].get("theorem_conditions_hold") is held
+            ]
+            if not mine:
+                continue
+            xs, ys = [], []
+            for k, r in enumerate(mine):
+                jitter = 0.3 * ((k * 0.618034) % 1.0 - 0.5)  # spread the dots
+                xs += [i + 1 + jitter for i in range(n)]
+                ys += list(r["report"]["max_abs_e_over_delta"])
+            ax.plot(
+                xs,
+                ys,
+                marker,
+                ms=2.5,
+                ls="none",
+                color=color,
+                alpha=0.6,
+                label=f"{label} ({len(mine)} runs)",
+            )
+        bound = [
+            b / d
+            for b, d in zip(runs[0]["report"]["a_priori_e_bound"], Delta, strict=True)
+        ]
+        ax.hlines(
+            bound,
+            [i + 0.6 for i in range(n)],
+            [i + 1.4 for i in range(n)],
+            color="k",
+            lw=2.0,
+            label="a-priori bound over the set",
+        )
+        ax.axhline(1.0, color="k", ls="--", lw=1.0, label="Δ_i")
+        ax.set_xticks(range(1, n + 1))
+        ax.set_xlabel("joint")
+        ax.set_ylabel(f"{design}: max |e_i|/Δ_i")
+        ax.set_ylim(0.0, 1.05)
+        ax.grid(alpha=0.3, axis="y")
+        _legend_below(ax)
+    fig.suptitle(f"{title}: per joint, every run against the a-priori bound")
+    return fig
+
+
 def write_sweep_figures(
-    records: Sequence[dict], designs: Sequence[str], folder: Path | str, title: str
+    records: Sequence[dict],
+    designs: Sequence[str],
+    folder: Path | str,
+    title: str,
+    Delta=None,
+    a_priori_designs: Sequence[str] | None = None,
 ) -> list[Path]:
     """Writes the sweep's figures as PNG in ``folder``; returns their paths
-    (``sweep_ecdf``, and where they apply ``sweep_ecdf_conditions`` and
-    ``sweep_ratio_scale``)."""
+    (``sweep_ecdf``, and where they apply ``sweep_ecdf_conditions``,
+    ``sweep_ratio_scale`` and, given the scenario's ``Delta`` and runs with
+    an a-priori bound, ``sweep_a_priori_joints`` of ``a_priori_designs``,
+    default ``designs``)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     figures = {
         "sweep_ecdf": plot_ecdf(records, designs, title),
         "sweep_ecdf_conditions": plot_ecdf_by_conditions(records, designs, title),
         "sweep_ratio_scale": plot_ratio_against_scale(records, designs, title),
+        "sweep_a_priori_joints": plot_a_priori_per_joint(
+            records,
+            designs if a_priori_designs is None else a_priori_designs,
+            title,
+            Delta,
+        ),
     }
     paths = []
     for stem, fig in figures.items():
