@@ -17,6 +17,7 @@ from blf_drake.design.assess import DEFAULT_MARGIN
 from blf_drake.scenario import shipped_scenarios
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_WRITE_FAILED = 0, 1, 2, 3
+EXIT_INTERRUPTED = 130
 
 
 PROG = "python -m blf_drake"
@@ -36,8 +37,9 @@ exit status:
      one line on stderr naming the option and the path; every file is
      written whole or not at all, so the one there before is left as it
      was, and the outputs written before it are kept
-  130  interrupted (Ctrl-C): a sweep keeps every finished run on disk, the
-     hardware loop its log
+  130  interrupted (Ctrl-C): one line on stderr; a sweep keeps every
+     finished run on disk, the hardware loop its log, run --json the designs
+     already finished (marked "partial": true)
 
 statuses of a run: ok; constraint_violated (a design without a barrier left
 |e_i| < Δ_i and ran on); barrier_crossed (a barrier design reached Δ_i and

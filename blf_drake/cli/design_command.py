@@ -26,8 +26,14 @@ def design_command(args: argparse.Namespace) -> int:
     anything is computed).
     """
     check_outputs(args)
+    scenario = load_scenario(args.scenario)
+    print(
+        f"scenario {scenario.name}: choosing the gains of log and tan from the "
+        "theorem's conditions",
+        flush=True,
+    )
     result = design_gains(
-        load_scenario(args.scenario),
+        scenario,
         margin=args.margin,
         hold=args.hold,
         effort_limits=not args.ignore_effort_limits,

@@ -21,6 +21,7 @@ import sys
 from blf_drake.atomic_files import WriteError
 from blf_drake.cli.arguments import (
     EXIT_BAD_INPUT,
+    EXIT_INTERRUPTED,
     EXIT_STATUS,
     EXIT_WRITE_FAILED,
     PROG,
@@ -71,6 +72,10 @@ def main(argv=None) -> int:
     except ScenarioError as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt as interrupt:  # Ctrl-C: one line, 130
+        kept = f" {interrupt}" if str(interrupt) else ""
+        print(f"{PROG}: interrupted{kept}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except WriteError as error:  # after the work: the disk full, an I/O error
         print(
             f"{PROG}: error: {output_option(args, error.filename)}: not written "

@@ -27,6 +27,7 @@ from blf_drake.scenario import (
     run_design,
 )
 from blf_drake.scenario.run_logs import simulation_run_log
+from blf_drake.scenario.stiffness import check_steps
 from blf_drake.systems.simulation import SimulationResult
 
 
@@ -87,16 +88,13 @@ def run(args: argparse.Namespace) -> int:
         )
     reports, results, recording = {}, {}, None
     for name in prepared.design_names:
+        try:
+            result = _run_one(prepared, name, record)
+        except KeyboardInterrupt:
+            raise Interrupted(_keep_partial(args, scenario, reports, name)) from None
         if name == record:
-            from blf_drake.outputs.animation import (
-                record_run,  # Meshcat only when asked
-            )
-
-            # The table's run of this design is the one recorded.
-            recording = record_run(prepared, name)
+            recording = result
             result = recording.result
-        else:
-            result = run_design(prepared, name)
         results[name] = result
         reports[name] = report_design(prepared, result)
         print(
@@ -104,6 +102,57 @@ def run(args: argparse.Namespace) -> int:
             + (" (recorded)" if name == record else ""),
             file=sys.stderr,
         )
+    _finish_run_output(args, scenario, prepared, reports, results, recording)
+    status = exit_status(prepared, ((n, r.status) for n, r in results.items()))
+    if args.log is not None and not write_run_log(
+        args.log, prepared, log_design, results[log_design]
+    ):
+        return max(status, EXIT_FAILED)
+    return status
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during ``run``, with what was kept (``main`` prints it, 130)."""
+
+
+def _run_one(prepared, name: str, record: str | None):
+    """One design's run (its recording, for the design ``--html`` records)."""
+    if name == record:
+        from blf_drake.outputs.animation import record_run  # Meshcat when asked
+
+        return record_run(prepared, name)  # the table's run, recorded as it runs
+    return run_design(prepared, name)
+
+
+def _keep_partial(args, scenario: Scenario, reports: dict, running: str) -> str:
+    """Writes ``--json`` with the designs already finished, marked partial;
+    returns what was kept, in words."""
+    if not args.json:
+        return f"during {running}; nothing kept (no --json)"
+    if not reports:
+        return f"during {running}, the first design; no report to keep"
+    write_file(
+        args.json,
+        json.dumps(
+            {
+                "scenario": scenario.name,
+                "designs": reports,
+                "partial": True,
+                "interrupted_during": running,
+            },
+            indent=2,
+        ),
+    )
+    return (
+        f"during {running}; {args.json} keeps the {len(reports)} designs "
+        f"finished ({', '.join(reports)}), marked partial"
+    )
+
+
+def _finish_run_output(
+    args, scenario: Scenario, prepared: PreparedScenario, reports, results, recording
+) -> None:
+    """The table, the notes and the outputs asked for, after every design."""
     print(format_table(reports, prepared))
     for line in certificate_notes(reports, prepared):
         print(line)
@@ -123,13 +172,7 @@ def run(args: argparse.Namespace) -> int:
         for path in plots.write_scenario_figures(prepared, results, args.plots):
             print(f"wrote {path}")
     if recording is not None:
-        print(f"wrote {recording.save(args.html)} ({record})")
-    status = exit_status(prepared, ((n, r.status) for n, r in results.items()))
-    if args.log is not None and not write_run_log(
-        args.log, prepared, log_design, results[log_design]
-    ):
-        return max(status, EXIT_FAILED)
-    return status
+        print(f"wrote {recording.save(args.html)} ({recording.result.design})")
 
 
 def write_run_log(
@@ -151,10 +194,22 @@ def write_run_log(
 
 
 def load_scenario_args(args: argparse.Namespace) -> tuple[Scenario, PreparedScenario]:
-    """The command's scenario, its ``--duration`` applied, and its preparation."""
+    """The command's scenario, its ``--duration`` and ``--max-steps`` applied,
+    and its preparation; a run predicted past its step budget refused
+    (:func:`~blf_drake.scenario.stiffness.check_steps`), one near it warned
+    of on stderr."""
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
         if not args.duration > 0:
             raise ScenarioError(f"--duration = {args.duration}: must be > 0")
         scenario.duration = args.duration
-    return scenario, prepare(scenario)
+    max_steps = getattr(args, "max_steps", None)
+    if max_steps is not None:
+        if max_steps < 1:
+            raise ScenarioError(f"--max-steps = {max_steps}: must be >= 1")
+        scenario.simulator.max_steps = max_steps
+    prepared = prepare(scenario)
+    for prediction in check_steps(prepared):
+        if prediction.warned:
+            print(f"{PROG}: warning: {prediction.warning()}", file=sys.stderr)
+    return scenario, prepared
