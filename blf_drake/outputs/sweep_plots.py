@@ -219,7 +219,14 @@ def plot_a_priori_per_joint(
         ax.set_ylabel(f"{design}: max |e_i|/Δ_i")
         ax.set_ylim(0.0, 1.05)
         ax.grid(alpha=0.3, axis="y")
-        _legend_below(ax)
+        # Between the runs (low) and the bound (high) there is room for it.
+        ax.legend(
+            fontsize="x-small",
+            loc="center",
+            bbox_to_anchor=(0.5, 0.62),
+            ncols=2,
+            frameon=False,
+        )
     fig.suptitle(f"{title}: per joint, every run against the a-priori bound")
     return fig
 
