@@ -204,7 +204,7 @@ def test_accurate_solution_fails_for_an_unstable_fixed_step():
     assert np.max(result.Vdot) < 0.0
     assert result.V[-1] > 100 * result.V[0]
     detail = report["premises"]["accurate_solution"]["detail"]
-    assert "tolerance 4.69e-06 = accuracy 1e-06 × max(1, V(0))" in detail
+    assert "more than the tolerance 4.69e-06 (= 1e-06 × max(1, V(0)))" in detail
     assert "accurate_solution: " in report["message"]
     assert not report["guarantee_observed"]
     # The same loop under the default error-controlled RK3 is solved accurately.
@@ -258,8 +258,16 @@ def test_noisy_run_counts_its_samples_past_the_barriers_cap():
     measured = result.qd - result.q - w_q
     past = np.abs(measured) >= (1 - 1e-6) * design.Delta
     held = np.any(past, axis=1)
-    assert report["barrier_domain_samples"] == held.sum() > 10
-    assert report["barrier_domain_first_time"] == result.t[np.argmax(held)]
+    # The barrier monitor saw the same at the log's samples, and counts the
+    # integrator's steps between them too.
+    at_log = np.isin(result.cap_times, result.t)
+    np.testing.assert_array_equal(result.cap_times[at_log], result.t[held])
+    between = np.count_nonzero(~at_log)
+    assert report["barrier_domain_samples"] == held.sum() + between
+    assert held.sum() > 10
+    assert report["barrier_domain_first_time"] == min(
+        result.t[np.argmax(held)], result.cap_times[0]
+    )
     assert np.all(np.abs(result.qd - result.q) < design.Delta)  # truly inside
     # At those samples the logged gain is the one at the cap, finite.
     at_cap = design.gain((1 - 1e-6) * design.Delta)

@@ -3,6 +3,8 @@
 - :mod:`.metrics`: the metrics and certificates the comparison table
   reports, and the theorem checked on a run;
 - :mod:`.premises`: each premise of the theorem as it held on a run;
+- :mod:`.solution`: the premise ``accurate_solution``, decided interval by
+  interval of the log (from the log, or by solving the interval again);
 - :mod:`.guarantee`: whether the run kept what the theorem promises, and
   when it entered the gain's cap;
 - :mod:`.chi_bound`: ρ1, ρ2 of eq. (17), estimated and checked;

@@ -84,9 +84,12 @@ def lyapunov_series(
             theta_hat_dot[k] = parameter_rate(gains, Yd, r[k])
     elif tau is None:
         raise ValueError("Yd is computed online: the logged τ is needed")
-    barrier = design.potential(e)  # one per row for the shipped designs
-    if np.shape(barrier) != (len(t),):  # a design that sums over every axis
-        barrier = np.array([design.potential(e_k) for e_k in e])
+    # A fixed step that crossed Δ logs a sample past it, where the barrier
+    # term is not defined: NaN there (the premises judge that step), quietly.
+    with np.errstate(invalid="ignore", divide="ignore"):
+        barrier = design.potential(e)  # one per row for the shipped designs
+        if np.shape(barrier) != (len(t),):  # a design that sums over every axis
+            barrier = np.array([design.potential(e_k) for e_k in e])
     V = np.empty(len(t))
     Vdot = np.empty(len(t))
     for start in range(0, len(t), BATCH):

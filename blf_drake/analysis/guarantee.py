@@ -61,6 +61,12 @@ def guarantee(
                 f"|e_i| reached Δ_i at {when_text(t, out)}, up to "
                 f"{np.max(ratio):.6g} Δ_i"
             )
+        elif result.crossing is not None:
+            problems.append(
+                f"|e_i| reached Δ_i at t = {result.crossing['time']:.6g} s, between "
+                f"two log samples ({np.max(result.crossing['abs_e_over_delta']):.6g}"
+                " Δ_i)"
+            )
         starts = [result.V_initial] + [c["V_after"] for c in result.plant_changes]
         bounds = np.array(
             [design.certified_bound(V0) for V0 in starts[: segment.max() + 1]]
@@ -79,19 +85,27 @@ def guarantee(
 
 
 def barrier_domain(
-    result: SimulationResult, design: GainDesign
+    result: SimulationResult, design: GainDesign, sample_period: float = 0.0
 ) -> tuple[int | None, float | None]:
-    """(how many logged samples, the first one's time) at which the error the
-    controller measured (its logged ``tracking_error``) had some |e_i| at or
-    past the barrier's cap, where the law held its gain
-    (:meth:`blf_drake.law.barriers.GainDesign.held_at_cap`). Never for
-    ``const``. At the log period only: a run stopped between two samples
-    may have reached the cap after its last one. (None, None) where the
+    """(how many samples, the first one's time) at which the error the
+    controller measured had some |e_i| at or past the barrier's cap, where
+    the law held its gain (:meth:`blf_drake.law.barriers.GainDesign.held_at_cap`).
+    Never for ``const``.
+
+    The samples are the log's (the controller's logged ``tracking_error``)
+    and, for a controller that reads the state continuously
+    (``sample_period`` 0), the ends of the integrator's steps between them
+    at which the barrier monitor saw it (``result.cap_times``): a run that
+    passed the cap between two log samples counts. (None, None) where the
     measured error was not logged sample by sample.
     """
     if result.e is None or len(result.e) != len(result.t):
         return None, None
     held = np.any(design.held_at_cap(result.e), axis=1)
-    if not np.any(held):
+    times = result.t[held]
+    if sample_period <= 0 and result.cap_times is not None:
+        between = result.cap_times[~np.isin(result.cap_times, result.t)]
+        times = np.concatenate([times, between])
+    if times.size == 0:
         return 0, None
-    return int(np.count_nonzero(held)), float(result.t[np.argmax(held)])
+    return int(times.size), float(np.min(times))

@@ -152,7 +152,7 @@ def theorem_check(
         result, plant, trajectory, gains, true_arm, design, conditions, ratio, betas
     )
     observed, detail = guarantee(result, design, true_arm, conditions.accuracy)
-    count, first = barrier_domain(result, design)
+    count, first = barrier_domain(result, design, conditions.sample_period)
     return {
         "chi_bound_holds": bool(np.all(ratio <= 1.0)),
         "worst_chi_ratio": float(np.max(ratio)),
@@ -212,16 +212,21 @@ def run_metrics(result: SimulationResult, Delta: np.ndarray) -> dict:
     ``gain_condition_holds``).
 
     ``rms_e`` is √(mean of e_i²) over the logged samples, per joint (over the
-    part that ran, for a run stopped early). The run must have logged at
-    least its initial sample (every run that started does: the loggers
-    publish at t = 0).
+    part that ran, for a run stopped early). ``max_abs_e_over_delta`` is
+    over the logged samples and, for a run stopped at the barrier, the step
+    that stopped it (``result.crossing``, between two samples). The run
+    must have logged at least its initial sample (every run that started
+    does: the loggers publish at t = 0).
     """
     if len(result.t) == 0:
         raise ValueError("the run has no logged samples (was it logged?)")
     e = tracking_error_of(result)
     ratio = np.abs(e) / Delta
+    largest = ratio.max(axis=0)
+    if result.crossing is not None:  # the step that stopped the run, unlogged
+        largest = np.fmax(largest, result.crossing["abs_e_over_delta"])
     return {
-        "max_abs_e_over_delta": ratio.max(axis=0).tolist(),
+        "max_abs_e_over_delta": largest.tolist(),
         "violated": result.first_violation_time is not None
         or bool(np.any(ratio >= 1.0)),
         "first_violation_time": result.first_violation_time,

@@ -22,6 +22,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context
 
+from blf_drake.analysis.solution import solution_accuracy
 from blf_drake.law.barriers import BARRIER_CAP_MARGIN, GainDesign
 from blf_drake.law.control_law import ControlGains
 from blf_drake.model.dynamics import inverse_dynamics
@@ -39,6 +40,12 @@ MODEL_CLASS_RTOL = 1e-8
 #: How many logged states (spread over the run) the model class is checked at,
 #: besides the first sample after each change of the true arm.
 MODEL_CLASS_SAMPLES = 9
+
+
+#: How many ulps of the state's scale the e and r the law read may differ
+#: from the true state's with ``exact_measurement`` still holding
+#: (:func:`measured_exactly`).
+MEASUREMENT_ULPS = 4
 
 
 #: The premises of the theorem, in the order a report lists them.
@@ -75,7 +82,10 @@ class RunConditions:
     ``regressor`` is the controller's Y (``calc``, ``parameters``), named
     ``regressor_name``; ``faults`` its noise and torque limits;
     ``sample_period`` > 0 a sampled controller; ``accuracy`` the
-    integrator's (the scenario's ``simulator.accuracy``).
+    integrator's (the scenario's ``simulator.accuracy``); ``reference``
+    makes the :class:`~blf_drake.systems.interval_solver.IntervalSolver` of
+    the run's loop, for the log intervals ``accurate_solution`` solves again
+    (None: those leave it undecided).
     """
 
     regressor: typing.Any
@@ -83,6 +93,7 @@ class RunConditions:
     faults: Faults = dataclasses.field(default_factory=Faults)
     sample_period: float = 0.0
     accuracy: float = 1e-6
+    reference: typing.Callable[[], typing.Any] | None = None
 
 
 def when_text(t: np.ndarray, mask: np.ndarray) -> str:
@@ -113,11 +124,14 @@ def premises(
     - ``unsaturated_torque``: no sample clipped by a torque limit. The
       logged τ is the one applied, sat(τ): Drake's ``Saturation`` gives
       exactly ±limit_i where the commanded |τ_i| exceeded limit_i.
-    - ``exact_measurement``: no measurement noise.
+    - ``exact_measurement``: no measurement noise, or one below the state's
+      rounding (:func:`measured_exactly`).
     - ``continuous_time_control``: no sample period.
-    - ``accurate_solution``: :func:`solution_accuracy`; None under noise or
-      sampling, where V̇ (or V) jumps at every sample of the noise or of
-      the controller and the log holds one side of each jump only.
+    - ``accurate_solution``:
+      :func:`blf_drake.analysis.solution.solution_accuracy`; None under
+      noise the law felt or sampling, where V̇ (or V) jumps at every sample
+      of the noise or of the controller and the log holds one side of each
+      jump only.
     - ``model_class``: :func:`model_class_residual` at most
       :data:`MODEL_CLASS_RTOL`.
     - ``certificate_margin``: :func:`certificate_margin`.
@@ -169,23 +183,9 @@ def premises(
             )
         )
     measurement = _premise(True, "the controller read the true state")
+    exact = not faults.noisy
     if faults.noisy:
-        detail = (
-            f"measurement noise σ_q = {faults.noise_q:g}, σ_v = {faults.noise_v:g}"
-            f", a new sample every {faults.noise_period:g} s (seed "
-            f"{faults.noise_seed})"
-        )
-        if result.e is not None and len(result.e) == N:
-            e = result.qd - result.q
-            r = result.qd_dot - result.v + gains.alpha * e
-            offsets = [
-                f"{name} off by up to {np.max(np.abs(read - true)):.3g}"
-                for name, read, true in (("e", result.e, e), ("r", result.r, r))
-                if np.any(read != true)
-            ]
-            if offsets:
-                detail += ": the controller read " + " and ".join(offsets)
-        measurement = _premise(False, detail)
+        exact, measurement = measured_exactly(result, gains, faults)
     continuous = _premise(True, "τ computed from the state at every instant")
     if conditions.sample_period > 0:
         continuous = _premise(
@@ -193,15 +193,17 @@ def premises(
             f"τ computed every {conditions.sample_period:g} s and held (zero-order "
             "hold), θ̂ updated at those samples",
         )
-    if conditions.sample_period > 0 or faults.noisy:
+    if conditions.sample_period > 0 or not exact:
         jumps = "V jumps at every controller sample"
-        if faults.noisy:
+        if not exact:
             jumps = "V̇ jumps at every noise sample"
         accurate = _premise(
             None, f"not decided: {jumps} and the log holds one side of each jump"
         )
     else:
-        accurate = solution_accuracy(result, design, true_arm, conditions.accuracy)
+        accurate = _premise(
+            *solution_accuracy(result, design, true_arm, conditions.reference)
+        )
     residual, t_worst, count = model_class_residual(
         plant, conditions.regressor, true_arm, trajectory, result
     )
@@ -230,6 +232,61 @@ def premises(
         "model_class": model,
         "certificate_margin": certificate_margin(result, design),
     }
+
+
+def measured_exactly(
+    result: SimulationResult, gains: ControlGains, faults: Faults
+) -> tuple[bool, dict]:
+    """(whether the noise left the law's input exact, the premise
+    ``exact_measurement``) for a run under measurement noise.
+
+    Exact where the e and r the controller read (its logged ports) are the
+    true state's, qd − q and qd' − v + α e, to within
+    :data:`MEASUREMENT_ULPS` ε max(1, |x|) at every sample (ε the double's
+    2.2e-16, |x| the largest |q_i|, |v_i|, |qd_i|, |qd'_i| of the run): a
+    noise below the state's rounding (σ = 1e-20) changes nothing the law
+    computes from. Without those ports logged, not exact.
+    """
+    detail = (
+        f"measurement noise σ_q = {faults.noise_q:g}, σ_v = {faults.noise_v:g}"
+        f", a new sample every {faults.noise_period:g} s (seed "
+        f"{faults.noise_seed})"
+    )
+    if result.e is None or result.r is None or len(result.e) != len(result.t):
+        return False, _premise(
+            False, detail + ": what the controller read was not logged"
+        )
+    e = result.qd - result.q
+    r = result.qd_dot - result.v + gains.alpha * e
+    scale = max(
+        1.0,
+        *(float(np.max(np.abs(x), initial=0.0)) for x in (result.q, result.v)),
+        *(float(np.max(np.abs(x), initial=0.0)) for x in (result.qd, result.qd_dot)),
+    )
+    threshold = MEASUREMENT_ULPS * np.finfo(float).eps * scale
+    offsets = {
+        name: float(np.max(np.abs(read - true), initial=0.0))
+        for name, read, true in (("e", result.e, e), ("r", result.r, r))
+    }
+    within = (
+        f"{MEASUREMENT_ULPS} ε × max(1, |x|) = {threshold:.3g}, the rounding of "
+        "the state"
+    )
+    if all(offset <= threshold for offset in offsets.values()):
+        largest = max(offsets.values())
+        return True, _premise(
+            True,
+            detail + f": the e and r the controller read differ from the true "
+            f"state's by at most {largest:.3g}, within {within}",
+        )
+    off = " and ".join(
+        f"{name} off by up to {offset:.3g}"
+        for name, offset in offsets.items()
+        if offset > threshold
+    )
+    return False, _premise(
+        False, detail + f": the controller read {off} (more than {within})"
+    )
 
 
 def certificate_margin(result: SimulationResult, design: GainDesign) -> dict:
@@ -290,57 +347,6 @@ def lyapunov_tolerance(accuracy: float, V0: float) -> float:
     state (absolute below 1); V carries it at its own scale, V(0) (V's
     largest value where the theorem holds)."""
     return accuracy * max(1.0, abs(V0))
-
-
-def solution_accuracy(
-    result: SimulationResult,
-    design: GainDesign,
-    true_arm: Sequence[tuple[float, Context]],
-    accuracy: float,
-) -> dict:
-    """Whether the logged V and V̇ agree as an accurate solution must.
-
-    On each log interval [t_j, t_j+1] (h long) where V̇ is monotone,
-    h min(V̇_j, V̇_j+1) ≤ V_j+1 − V_j ≤ h max(V̇_j, V̇_j+1) exactly; the
-    amount by which V leaves those bounds is what the solution got wrong
-    (the trapezoid rule would add its own error where V̇ changes fast, as
-    it does before a barrier is reached). Two tests, over the intervals
-    inside one true arm's segment and inside the barrier's domain
-    (:func:`_inside_domain`):
-
-    - V never rises by more than :func:`lyapunov_tolerance` above
-      h max(V̇_j, V̇_j+1) (where V̇ ≤ 0: V never rises by more than it);
-    - the amounts outside the bounds, summed, are at most ``accuracy`` ×
-      ∫|V̇| dt: ∫V̇ dt matches V(T) − V(0) to that relative tolerance.
-    """
-    tolerance = lyapunov_tolerance(accuracy, result.V[0])
-    segment = sample_segments(result, true_arm)
-    inside = inside_domain(result, design)
-    V, Vdot, h = result.V, result.Vdot, np.diff(result.t)
-    keep = (segment[1:] == segment[:-1]) & inside[1:] & inside[:-1]
-    if not np.any(keep):
-        return _premise(None, "not decided: no log interval to check")
-    dV = np.diff(V)[keep]
-    high = (h * np.maximum(Vdot[1:], Vdot[:-1]))[keep]
-    low = (h * np.minimum(Vdot[1:], Vdot[:-1]))[keep]
-    rise = dV - high
-    outside = np.maximum(0.0, np.maximum(rise, low - dV))
-    scale = max(float(np.sum(np.abs(0.5 * (high + low)))), tolerance)
-    finite = bool(np.all(np.isfinite(outside)))
-    worst = float(np.max(rise)) if finite else np.inf
-    relative = float(np.sum(outside)) / scale if finite else np.inf
-    where = ""
-    if worst > tolerance:
-        t_end = result.t[1:][keep]
-        where = f", first up to t = {t_end[np.argmax(~(rise <= tolerance))]:.6g} s"
-    detail = (
-        f"over a log interval V rose at most {worst:.3g} above what its logged "
-        f"rate allows (tolerance {tolerance:.3g} = accuracy {accuracy:g} × "
-        f"max(1, V(0)){where}); V(T) − V(0) = {float(np.sum(dV)):.6g}, the "
-        f"logged V̇ bounds ∫V̇ dt in [{np.sum(low):.6g}, {np.sum(high):.6g}]: "
-        f"off by {relative:.3g} of ∫|V̇| dt (tolerance {accuracy:g})"
-    )
-    return _premise(finite and worst <= tolerance and relative <= accuracy, detail)
 
 
 def model_class_residual(

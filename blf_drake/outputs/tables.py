@@ -50,15 +50,19 @@ def theorem_cell(report: dict) -> str:
     :data:`PREMISE_WORDS`) where the report has them, else
     ``chi_bound_holds`` and ``beta_min``; ``-`` where the theorem was not
     checked (a baseline). A premise not decided on the run (``holds`` None)
-    is not listed as failed. Where every premise held but the run did not keep
-    what the theorem promises (``guarantee_observed`` false), ``holds; not
-    kept``: a contradiction worth a look.
+    is not listed as failed; where none failed but some were not decided,
+    ``undecided:`` and those (the theorem then does not apply:
+    ``theorem_conditions_hold`` is false). Where every premise held but the
+    run did not keep what the theorem promises (``guarantee_observed``
+    false), ``holds; not kept``: a contradiction worth a look.
     """
     premises = report.get("premises")
+    undecided = []
     if premises:
         # holds None: not decided on this run (e.g. the solution's accuracy
         # under noise); the failed premises already say why.
         failed = [name for name, p in premises.items() if p.get("holds") is False]
+        undecided = [name for name, p in premises.items() if p.get("holds") is None]
     elif report.get("theorem_conditions_hold") is None:
         return "-"
     else:
@@ -75,6 +79,9 @@ def theorem_cell(report: dict) -> str:
             failed = ["conditions"]
     if failed:
         return "no: " + ", ".join(PREMISE_WORDS.get(name, name) for name in failed)
+    if undecided:
+        words = ", ".join(PREMISE_WORDS.get(name, name) for name in undecided)
+        return "undecided: " + words
     return "holds; not kept" if report.get("guarantee_observed") is False else "holds"
 
 

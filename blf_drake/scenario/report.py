@@ -8,10 +8,13 @@ from blf_drake.analysis.metrics import (
 )
 from blf_drake.law.barriers import BARRIER_CAP_MARGIN
 from blf_drake.model import limits
+from blf_drake.scenario.build import build_loop
 from blf_drake.scenario.initial_estimate import parameter_terms
 from blf_drake.scenario.prepared import PreparedScenario
 from blf_drake.scenario.uncertainty import certify_scenario
 from blf_drake.systems.diagram import MakeRegressor
+from blf_drake.systems.integrators import LOG_PERIOD
+from blf_drake.systems.interval_solver import IntervalSolver
 from blf_drake.systems.simulation import SimulationResult
 
 
@@ -151,6 +154,7 @@ def _report_gain_design(prepared: PreparedScenario, result: SimulationResult) ->
         faults=prepared.faults,
         sample_period=prepared.sample_period,
         accuracy=prepared.integrator.accuracy,
+        reference=lambda: _interval_solver(prepared, result),
     )
     check = theorem_check(
         result,
@@ -182,11 +186,32 @@ def _report_gain_design(prepared: PreparedScenario, result: SimulationResult) ->
         notes.append(
             f"the measured error reached the barrier's cap "
             f"(1 − {BARRIER_CAP_MARGIN:g}) Δ at {check['barrier_domain_samples']} "
-            f"of {len(result.t)} samples (first at t = "
+            f"samples (of the {len(result.t)} logged and the integrator's steps "
+            f"between them; first at t = "
             f"{check['barrier_domain_first_time']:.6g} s): the gain was held there"
         )
     report["message"] = "; ".join(m for m in (report["message"], *notes) if m)
     return report
+
+
+def _interval_solver(
+    prepared: PreparedScenario, result: SimulationResult
+) -> IntervalSolver:
+    """The run's loop without loggers, to solve log intervals of ``result``
+    again (``accurate_solution``): its Yd table the run's, steps of at most
+    the run's (and the log period)."""
+    end = max(float(result.t[-1]), (result.crossing or {}).get("time", 0.0))
+    loop = build_loop(
+        prepared,
+        result.design,
+        desired_regressor=prepared.desired_regressor(end),
+        log_period=None,
+    )
+    return IntervalSolver(
+        loop,
+        prepared.true_arm.changes(),
+        max_step_size=min(prepared.integrator.max_step_size, LOG_PERIOD),
+    )
 
 
 def _parameter_terms(prepared: PreparedScenario) -> dict[str, float]:

@@ -12,7 +12,9 @@
   of a closed loop (:func:`.diagram.AssembleClosedLoop`, which every loop
   builder goes through);
 - :mod:`.simulation` and :mod:`.integrators`: Drake's Simulator and
-  integrators on a closed loop, with the barrier monitor and the logs.
+  integrators on a closed loop, with the barrier monitor and the logs;
+- :mod:`.interval_solver`: the closed loop solved again over a stretch of a
+  run from a logged state, at a tighter accuracy.
 
 Uses: :mod:`blf_drake.law`, :mod:`blf_drake.model`, Drake.
 """

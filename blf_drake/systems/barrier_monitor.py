@@ -12,7 +12,9 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
+from blf_drake.law.barriers import BARRIER_CAP_MARGIN
 from blf_drake.systems.diagram import ClosedLoop
+from blf_drake.systems.faults import FaultyController
 
 #: A run's progress shows on a terminal once it has taken this long [s],
 #: then at most once every PROGRESS_EVERY_S.
@@ -60,7 +62,14 @@ def terminal():
 class BarrierMonitor:
     """A simulator monitor of ``loop``: after every step, the step budget, the
     progress line, and |e_i| < Δ_i (see the module docstring). ``duration``
-    (None: not known) is named where the budget stops a run."""
+    (None: not known) is named where the budget stops a run.
+
+    What it saw between the log's samples: ``crossing`` (the time and every
+    |e_i|/Δ_i at the step that stopped a barrier design's run, or None) and,
+    for a barrier design, ``cap_times``: the ends of the steps at which the
+    error the law read (e, less the measurement noise sample in force) had
+    some |e_i| at or past the gain's cap (1 − BARRIER_CAP_MARGIN) Δ_i.
+    """
 
     def __init__(
         self,
@@ -75,6 +84,16 @@ class BarrierMonitor:
         self._progress = progress
         self._last_time = 0.0
         self.first_violation_time: float | None = None
+        self.crossing: dict | None = None
+        self.cap_times: list[float] = []
+        controller = loop.controller
+        self._noise = (
+            controller.GetSubsystemByName("measurement_noise")
+            if isinstance(controller, FaultyController)
+            and controller.HasSubsystemNamed("measurement_noise")
+            else None
+        )
+        self._cap = (1.0 - BARRIER_CAP_MARGIN) * loop.Delta
         self.crossing_message: str | None = None
         self.budget_message: str | None = None
 
@@ -103,6 +122,15 @@ class BarrierMonitor:
         # controller's port would compute τ once more per step.
         e = self._loop.tracking_error(root_context)
         Delta = self._loop.Delta
+        if self._loop.stop_at_barrier:
+            read = e
+            if self._noise is not None:
+                w = self._noise.GetOutputPort("noise").Eval(
+                    self._noise.GetMyContextFromRoot(root_context)
+                )
+                read = e - w[: e.size]
+            if np.any(np.abs(read) >= self._cap):
+                self.cap_times.append(t)
         ratio = np.abs(e) / Delta
         if np.all(ratio < 1.0):
             return None
@@ -111,6 +139,7 @@ class BarrierMonitor:
         if not self._loop.stop_at_barrier and np.all(np.isfinite(e)):
             return None
         i = int(np.nanargmax(ratio)) if np.any(np.isfinite(ratio)) else 0
+        self.crossing = {"time": t, "abs_e_over_delta": ratio.tolist()}
         self.crossing_message = (
             f"joint {i + 1} reached the barrier at t = {t:.6g} s: "
             f"|e| = {abs(e[i]):.6g} >= Delta = {Delta[i]:.6g}"

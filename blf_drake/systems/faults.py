@@ -92,6 +92,11 @@ class MeasurementNoise(LeafSystem):
             prerequisites_of_calc={self.xd_ticket()},
         )
 
+    @property
+    def period(self) -> float:
+        """The time between two samples [s]."""
+        return self._period
+
     def Sample(self, k: int) -> np.ndarray:
         f = self._faults
         return noise_sample(self._n, f.noise_q, f.noise_v, f.noise_seed, k)

@@ -42,6 +42,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Context, Diagram, System
 
+from blf_drake.law.barriers import BARRIER_CAP_MARGIN
 from blf_drake.systems.barrier_monitor import BarrierMonitor, Progress, terminal
 from blf_drake.systems.diagram import ClosedLoop
 from blf_drake.systems.integrators import IntegratorSettings
@@ -81,6 +82,12 @@ class SimulationResult:
     #: {"time", "V_before", "V_after"} (V None without a Lyapunov function).
     #: The sample logged at that time is the one before the change.
     plant_changes: list[dict] = dataclasses.field(default_factory=list)
+    #: The step that stopped a barrier design's run past Δ (the monitor's):
+    #: {"time", "abs_e_over_delta": every |e_i|/Δ_i there}, else None.
+    crossing: dict | None = None
+    #: A barrier design's: the ends of the integrator's steps at which the
+    #: error the law read was at or past the gain's cap (the monitor's).
+    cap_times: np.ndarray | None = None
 
 
 class LoopSimulator:
@@ -134,6 +141,15 @@ class LoopSimulator:
             raise ValueError(
                 f"initial tracking error |e_{i + 1}(0)| = {abs(e0[i]):.6g} must be "
                 f"< Delta_{i + 1} = {Delta[i]:.6g}"
+            )
+        cap = (1.0 - BARRIER_CAP_MARGIN) * Delta
+        if loop.stop_at_barrier and np.any(np.abs(e0) >= cap):
+            i = int(np.argmax(np.abs(e0) / Delta))
+            raise ValueError(
+                f"initial tracking error |e_{i + 1}(0)| = {abs(e0[i]):.9g} is at or "
+                f"past the barrier gain's cap (1 - {BARRIER_CAP_MARGIN:g}) "
+                f"Delta_{i + 1} = {cap[i]:.9g}, where the law holds its gain: "
+                "start inside it"
             )
         self._V_initial = self._lyapunov_value()
         stream = terminal() if progress is None else (sys.stderr if progress else None)
@@ -223,6 +239,8 @@ class LoopSimulator:
             first_violation_time=monitor.first_violation_time,
             **_time_series(logs, loop.plant.num_positions()),
             plant_changes=list(self._applied),
+            crossing=monitor.crossing,
+            cap_times=np.array(monitor.cap_times) if loop.stop_at_barrier else None,
         )
 
 
