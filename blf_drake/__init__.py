@@ -67,6 +67,7 @@ _HOMES = {
     "ScenarioSimulator": "blf_drake.scenario",
     "report_design": "blf_drake.scenario",
     "certify_scenario": "blf_drake.scenario.uncertainty",
+    "predict_steps": "blf_drake.scenario.stiffness",
     "simulation_run_log": "blf_drake.scenario.run_logs",
     # identification from run logs
     "RunLog": "blf_drake.model.run_log",

@@ -172,16 +172,14 @@ def test_noise_period_without_noise_forces_no_steps():
 # ------------------------------------------------------------ during a run
 
 
+# Gamma: [1e8] (steps of 1e-6 s) is now refused before it runs: its loop is
+# stiff (tests/test_stiffness.py).
 @pytest.mark.parametrize(
-    "design, old, new",
-    [
-        ("const", "v: [0.0, 0.0]", "v: [1e6, 0]"),
-        ("tan", "Gamma: [5.0, 1.0, 1.0, 5.0, 1.0]", "Gamma: [1e8]"),
-    ],
+    "design, old, new", [("const", "v: [0.0, 0.0]", "v: [1e6, 0]")]
 )
 def test_a_runaway_run_ends_on_its_step_budget(design, old, new):
-    """Both ran for hours (steps of 1e-10 s, and of 1e-6 s); with the budget
-    they end with status failed and say where they stood."""
+    """It ran for hours (steps of 1e-10 s); with the budget it ends with
+    status failed and says where it stood."""
     text = scenario("simulator: {max_steps: 3000}\n", duration=1.0, x=(old, new))
     start = time.perf_counter()
     result = run_design(prepare(parse_scenario(text)), design)

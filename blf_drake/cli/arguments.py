@@ -12,7 +12,9 @@ import argparse
 import textwrap
 from pathlib import Path
 
+from blf_drake.cli.check_command import add_check_parser
 from blf_drake.cli.identify_command import add_identify_parser
+from blf_drake.cli.init_command import add_init_parser
 from blf_drake.design.assess import DEFAULT_MARGIN
 from blf_drake.scenario import shipped_scenarios
 
@@ -135,6 +137,7 @@ def parse_arguments(argv) -> argparse.Namespace:
         metavar="S",
         help="simulate this long [s] (default: the scenario's duration)",
     )
+    add_max_steps_argument(run)
     period = commands.add_parser(
         "max-period",
         help="largest controller sample period at which each design keeps the bound",
@@ -159,6 +162,7 @@ def parse_arguments(argv) -> argparse.Namespace:
         metavar="S",
         help="simulate this long [s] (default: the scenario's duration)",
     )
+    add_max_steps_argument(period)
     period.add_argument(
         "--start", type=float, default=1e-3, help="first period tried [s]"
     )
@@ -241,6 +245,7 @@ def parse_arguments(argv) -> argparse.Namespace:
         metavar="S",
         help="simulate this long [s] (default: the scenario's duration)",
     )
+    add_max_steps_argument(sweep)
     sweep.add_argument(
         "--designs",
         nargs="+",
@@ -279,7 +284,20 @@ def parse_arguments(argv) -> argparse.Namespace:
     )
     add_hardware_parsers(commands, common, scenario_help)
     add_identify_parser(commands, common, scenario_help)
+    add_check_parser(commands, common, scenario_help)
+    add_init_parser(commands, common)
     return parser.parse_args(argv)
+
+
+def add_max_steps_argument(parser: argparse.ArgumentParser) -> None:
+    """``--max-steps N``: the step budget of each run (simulator.max_steps)."""
+    parser.add_argument(
+        "--max-steps",
+        type=int,
+        metavar="N",
+        help="stop a run after N integrator steps, and refuse one predicted to "
+        "take more (default: the scenario's simulator.max_steps, 500000)",
+    )
 
 
 def add_design_arguments(parser: argparse.ArgumentParser) -> None:

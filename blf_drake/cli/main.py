@@ -5,7 +5,8 @@ one line and exit status 2.
 ``sweep`` (:mod:`.sweep_command`), ``design`` (:mod:`.design_command`),
 ``certify`` (:mod:`.certify_command`), ``hardware`` and ``sim-robot``
 (:mod:`.hardware_command`, :mod:`.sim_robot_command`), ``identify``
-(:mod:`.identify_command`).
+(:mod:`.identify_command`), ``check`` (:mod:`.check_command`), ``init``
+(:mod:`.init_command`).
 The exit status is a contract (:data:`EXIT_STATUS`): 0 when every barrier
 design ended ``ok``, 1 when one did not (or a simulation failed), 2 for bad
 input, which prints one line to stderr before anything is simulated; output
@@ -28,9 +29,11 @@ from blf_drake.cli.arguments import (
     parse_arguments,
 )
 from blf_drake.cli.certify_command import certify_command
+from blf_drake.cli.check_command import check_command
 from blf_drake.cli.design_command import design_command
 from blf_drake.cli.hardware_command import hardware
 from blf_drake.cli.identify_command import identify_command
+from blf_drake.cli.init_command import init_command
 from blf_drake.cli.output_paths import check_output_path, check_outputs, output_option
 from blf_drake.cli.period_command import max_period
 from blf_drake.cli.run_command import exit_status, run
@@ -68,6 +71,10 @@ def main(argv=None) -> int:
             return sim_robot(args)
         if args.command == "identify":
             return identify_command(args)
+        if args.command == "check":
+            return check_command(args)
+        if args.command == "init":
+            return init_command(args)
         return run(args)
     except ScenarioError as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)

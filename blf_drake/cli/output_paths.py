@@ -181,8 +181,8 @@ def _expected_kind(command: str | None, option: str) -> tuple[str, ...] | None:
     :class:`blf_drake.sweep.records.SweepFile` checks itself)."""
     if option == "--json":
         return None if command == "sweep" else ("json",)
-    if option == "--write":  # design: a scenario; identify: its JSON result
-        return ("text",) if command == "design" else ("json",)
+    if option == "--write":  # design, init: a scenario; identify: its JSON result
+        return ("text",) if command in ("design", "init") else ("json",)
     return {"--log": ("npz",), "--html": ("html",)}.get(option)
 
 

@@ -9,7 +9,8 @@ conditions.
 - :mod:`.linearization`: the loop linearized along the trajectory (fastest
   rate, RK2's stable step, the largest sample period);
 - :mod:`.report` and :mod:`.scenario_file`: the table, the JSON and the
-  figures; the designed scenario as a file.
+  figures; the designed scenario as a file;
+- :mod:`.skeleton`: ``init``'s scenario for a new arm, before its gains.
 
 Uses: :mod:`blf_drake.scenario` and everything below it. Independent of
 :mod:`blf_drake.sweep`.

@@ -35,134 +35,50 @@ region, |1 + hλ + (hλ)²/2| ≤ 1: h|λ| ≤ 2 on the real axis, up to 2.19 of
 it, and less towards the imaginary axis (where no h > 0 is stable). The
 sampled law (τ held over T, θ̂ advanced by T Γ Ydᵀ r_k) is the arm's
 linearization discretized exactly with τ held (:func:`sample_period`).
-Pure numpy on top of the arm's samples (:func:`loop_samples`).
+Pure numpy on top of the arm's samples (:func:`loop_samples`), which, with
+:func:`linearized_matrix`, live in :mod:`blf_drake.scenario.loop_rates`:
+every run's step prediction uses them too.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 
 import numpy as np
 
-from blf_drake.model.dynamics import coriolis_bilinear, inverse_dynamics, mass_matrix
-from blf_drake.scenario import PreparedScenario
-from blf_drake.scenario.schema import ScenarioError
-from blf_drake.systems.diagram import MakeRegressor
+from blf_drake.scenario.loop_rates import (
+    TRAJECTORY_SAMPLES,
+    LoopSamples,
+    damping,
+    law_jacobian,
+    linearized_matrix,
+    linearized_rates,
+    loop_samples,
+    spectral_radius,
+)
+from blf_drake.systems.integrators import STABILITY_POLYNOMIALS, explicit_stable_step
 
-#: Trajectory samples the loop is linearized at.
-TRAJECTORY_SAMPLES = 101
-#: ‖Yd θ − ID(qd, qd', qd'')‖ above this (relative) means the regressor
-#: cannot represent the arm: χ(0, 0) ≠ 0 and no ρ1‖e‖ + ρ2‖r‖ bounds χ.
-REGRESSOR_TOLERANCE = 1e-6
-
-
-@dataclasses.dataclass(frozen=True)
-class LoopSamples:
-    """The gain-free parts of the linearization at each trajectory sample."""
-
-    times: np.ndarray
-    #: (N, n, n): M(qd(t)).
-    M: np.ndarray
-    #: Per sample, Yd Γ^½ on the directions it excites: U S (n × rank).
-    Ys: tuple
-    #: (N, 2n, 2n): ∂(q', v')/∂(q, v) of the nominal arm at (qd, qd') under
-    #: the torque ID(qd, qd', qd'').
-    arm: np.ndarray
-    #: (N,): ‖C(qd, qd')‖₂.
-    coriolis: np.ndarray
-    #: (N, n): ID(qd, qd', qd''), what the trajectory needs.
-    tau: np.ndarray
-    #: Yd(0), and θ of the nominal arm (for τ(0) and V(0)).
-    Yd0: np.ndarray
-    theta: np.ndarray
-
-    @property
-    def m1(self) -> float:
-        """The least λmin(M) over the samples."""
-        return float(min(np.linalg.eigvalsh(M)[0] for M in self.M))
-
-
-def loop_samples(
-    prepared: PreparedScenario, count: int = TRAJECTORY_SAMPLES
-) -> LoopSamples:
-    """:class:`LoopSamples` at ``count`` times evenly over the run.
-
-    Raises ScenarioError if the regressor does not reproduce the arm's
-    inverse dynamics along the trajectory (then χ(0, 0) ≠ 0: no ρ1, ρ2).
-    """
-    plant, s = prepared.plant, prepared.scenario
-    context = plant.CreateDefaultContext()
-    regressor = MakeRegressor(plant, s.regressor)
-    theta = regressor.parameters(plant.CreateDefaultContext())
-    sqrt_gamma = np.sqrt(prepared.gains.Gamma)
-    n = plant.num_velocities()
-    times = np.linspace(0.0, s.duration, count)
-    rows = []
-    for t in times:
-        qd, qd_dot, qd_ddot = prepared.trajectory.Eval(t)
-        Yd = regressor.calc(qd, qd_dot, qd_ddot)
-        tau = inverse_dynamics(plant, context, qd, qd_dot, qd_ddot)
-        mismatch = float(np.linalg.norm(Yd @ theta - tau))
-        if not mismatch <= REGRESSOR_TOLERANCE * max(1.0, float(np.linalg.norm(tau))):
-            raise ScenarioError(
-                f"rho: χ of arm {s.arm_source().describe()} cannot be bounded: "
-                f"regressor '{s.regressor}' does not reproduce its dynamics "
-                f"(‖Yd θ − τ‖ = {mismatch:.3g} at t = {t:.3g} s, where e = r = 0), "
-                "so no ρ1‖e‖ + ρ2‖r‖ covers χ (regressor 'automatic' is exact)"
-            )
-        U, S, _ = np.linalg.svd(Yd * sqrt_gamma, full_matrices=False)
-        rank = int(np.sum(S > 1e-9 * max(float(S.max(initial=0.0)), 1.0)))
-        C = np.column_stack(
-            [coriolis_bilinear(plant, context, qd, qd_dot, w) for w in np.eye(n)]
-        )
-        rows.append(
-            (
-                mass_matrix(plant, context, qd),
-                U[:, :rank] * S[:rank],
-                _arm_jacobian(plant, context, qd, qd_dot, tau),
-                float(np.linalg.norm(C, 2)),
-                tau,
-            )
-        )
-    M, Ys, arm, coriolis, tau = zip(*rows, strict=True)
-    qd0, qd_dot0, qd_ddot0 = prepared.trajectory.Eval(0.0)
-    return LoopSamples(
-        times,
-        np.array(M),
-        tuple(Ys),
-        np.array(arm),
-        np.array(coriolis),
-        np.array(tau),
-        regressor.calc(qd0, qd_dot0, qd_ddot0),
-        theta,
-    )
-
-
-def _arm_jacobian(plant, context, q, v, tau, step: float = 1e-6) -> np.ndarray:
-    """∂(q', v')/∂(q, v) of the arm under the constant torque ``tau``
-    (central differences of M(q)⁻¹ (τ − C v − G − Fd v))."""
-    n = len(q)
-
-    def acceleration(q, v):
-        bias = inverse_dynamics(plant, context, q, v, np.zeros(n))
-        return np.linalg.solve(mass_matrix(plant, context, q), tau - bias)
-
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    for j in range(2 * n):
-        d = np.zeros(2 * n)
-        d[j] = step
-        plus = acceleration(q + d[:n], v + d[n:])
-        minus = acceleration(q - d[:n], v - d[n:])
-        A[n:, j] = (plus - minus) / (2.0 * step)
-    return A
-
-
-def damping(Kr: np.ndarray, robust: float) -> np.ndarray:
-    """D = Kr + (kn ρ1² + ρ2) I, the damping of r in eq. (21), as a matrix."""
-    return np.diag(np.asarray(Kr, dtype=float) + robust)
+# The samples, D and the nominal arm's rates are the step prediction's too
+# (blf_drake.scenario.loop_rates); the designer's modules use them from here.
+__all__ = [
+    "TRAJECTORY_SAMPLES",
+    "LoopSamples",
+    "damping",
+    "expm",
+    "linearized_matrix",
+    "linearized_rates",
+    "loop_samples",
+    "model_matrix",
+    "model_rate",
+    "rate_bound",
+    "rk2_max_step",
+    "rk2_stable_step",
+    "sample_period",
+    "sample_period_rule",
+    "sampled_matrix",
+    "stable_period",
+]
 
 
 def model_matrix(M, Ys, D, Ke0, alpha) -> np.ndarray:
@@ -179,23 +95,6 @@ def model_matrix(M, Ys, D, Ke0, alpha) -> np.ndarray:
     return A
 
 
-def _law(D, Ke0, alpha) -> np.ndarray:
-    """∂τ/∂(q, v) of the law at e = 0 (e = qd − q, ė = qd' − v)."""
-    return np.hstack([-(np.diag(Ke0) + D * alpha), -D])
-
-
-def linearized_matrix(M, Ys, arm, D, Ke0, alpha) -> np.ndarray:
-    """The nominal arm under the law, in (δq, δv, c) = (−e, −ė, c)."""
-    n, k = len(M), Ys.shape[1]
-    B = np.vstack([np.zeros((n, n)), np.linalg.inv(M)])
-    A = np.zeros((2 * n + k, 2 * n + k))
-    A[: 2 * n, : 2 * n] = arm + B @ _law(D, Ke0, alpha)
-    A[: 2 * n, 2 * n :] = -B @ Ys  # τ = ... + Yd θ̂ = ... − Yd θ̃
-    A[2 * n :, :n] = Ys.T * alpha  # c' = −Ysᵀ r = Ysᵀ (δv + α δq)
-    A[2 * n :, n : 2 * n] = Ys.T
-    return A
-
-
 def sampled_matrix(M, Ys, arm, D, Ke0, alpha, T: float) -> np.ndarray:
     """One period T of the sampled law on the nominal arm: τ held (the
     arm's linearization discretized exactly), θ̂ advanced by T Γ Ydᵀ r_k."""
@@ -206,7 +105,7 @@ def sampled_matrix(M, Ys, arm, D, Ke0, alpha, T: float) -> np.ndarray:
     exact = expm(hold * T)
     Phi_arm, Gamma_arm = exact[: 2 * n, : 2 * n], exact[: 2 * n, 2 * n :]
     Phi = np.eye(2 * n + k)
-    Phi[: 2 * n, : 2 * n] = Phi_arm + Gamma_arm @ _law(D, Ke0, alpha)
+    Phi[: 2 * n, : 2 * n] = Phi_arm + Gamma_arm @ law_jacobian(D, Ke0, alpha)
     Phi[: 2 * n, 2 * n :] = -Gamma_arm @ Ys
     Phi[2 * n :, :n] = T * Ys.T * alpha
     Phi[2 * n :, n : 2 * n] = T * Ys.T
@@ -227,25 +126,11 @@ def expm(A: np.ndarray) -> np.ndarray:
     return result
 
 
-def _spectral_radius(A: np.ndarray) -> float:
-    return float(np.max(np.abs(np.linalg.eigvals(A))))
-
-
 def model_rate(samples: LoopSamples, D, Ke0, alpha) -> float:
     """The fastest |λ| of the law's blocks alone (:func:`model_matrix`)."""
     return max(
-        _spectral_radius(model_matrix(M, Ys, D, Ke0, alpha))
+        spectral_radius(model_matrix(M, Ys, D, Ke0, alpha))
         for M, Ys in zip(samples.M, samples.Ys, strict=True)
-    )
-
-
-def linearized_rates(samples: LoopSamples, D, Ke0, alpha) -> np.ndarray:
-    """Per sample, the fastest |λ| of the nominal arm under the law."""
-    return np.array(
-        [
-            _spectral_radius(linearized_matrix(M, Ys, arm, D, Ke0, alpha))
-            for M, Ys, arm in zip(samples.M, samples.Ys, samples.arm, strict=True)
-        ]
     )
 
 
@@ -274,25 +159,12 @@ def rk2_stable_step(eigenvalues: np.ndarray) -> float:
     """The largest h with |1 + hλ + (hλ)²/2| ≤ 1 for every λ (RK2's region).
 
     With λ = a + ib, |R(hλ)|² − 1 = h (2a + 2a² h + a|λ|² h² + |λ|⁴ h³/4):
-    its first positive root. h|λ| = 2 on the real axis (2.19 at most, near
+    its first positive root (:func:`~blf_drake.systems.integrators.explicit_stable_step`
+    of RK2's polynomial). h|λ| = 2 on the real axis (2.19 at most, near
     144°); on the imaginary axis no h > 0 is stable (0 is returned). Zero
     eigenvalues are skipped.
     """
-    step = math.inf
-    scale = float(np.max(np.abs(eigenvalues), initial=0.0))
-    for lam in eigenvalues:
-        size2 = abs(lam) ** 2
-        if size2 <= (1e-12 * scale) ** 2:
-            continue
-        a = lam.real
-        if a >= 0.0:
-            return 0.0
-        roots = np.roots([size2**2 / 4.0, a * size2, 2.0 * a * a, 2.0 * a])
-        step = min(
-            step,
-            min(z.real for z in roots if abs(z.imag) <= 1e-9 * abs(z) and z.real > 0),
-        )
-    return step
+    return explicit_stable_step(eigenvalues, STABILITY_POLYNOMIALS["runge_kutta2"])
 
 
 def rk2_max_step(samples: LoopSamples, D, Ke0, alpha) -> float:
@@ -308,7 +180,7 @@ def stable_period(step: Callable[[float], np.ndarray], start: float) -> float:
     doubling from ``start``, then bisection to 0.1 %."""
 
     def stable(T: float) -> bool:
-        return _spectral_radius(step(T)) <= 1.0 + 1e-12
+        return spectral_radius(step(T)) <= 1.0 + 1e-12
 
     lo = start
     while not stable(lo):
@@ -327,7 +199,7 @@ def sample_period(samples: LoopSamples, D, Ke0, alpha) -> float:
     arm's linearization stable, least over the samples."""
     periods = []
     for M, Ys, arm in zip(samples.M, samples.Ys, samples.arm, strict=True):
-        rate = _spectral_radius(linearized_matrix(M, Ys, arm, D, Ke0, alpha))
+        rate = spectral_radius(linearized_matrix(M, Ys, arm, D, Ke0, alpha))
         periods.append(
             stable_period(
                 lambda T, M=M, Ys=Ys, arm=arm: sampled_matrix(

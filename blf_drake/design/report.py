@@ -9,7 +9,9 @@ each design's entry has (:data:`CONTRACT_KEYS`) ``gains`` (the controller
 keys as in a scenario file), ``beta``, ``fastest_rate`` [1/s],
 ``rk2_max_step`` [s], ``predicted_sample_period`` [s],
 ``certified_e_bound`` (per joint) and ``conditions_hold``, and more
-(:func:`assessment_json`). Infinite values (no effort limit) are null.
+(:func:`assessment_json`); ``predicted_steps`` per designed design, the
+steps its run is predicted to take (:func:`step_predictions`). Infinite
+values (no effort limit) are null.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 from blf_drake.atomic_files import write_file
 from blf_drake.design.assess import Assessment
 from blf_drake.design.gains import DESIGNS, DesignResult
+from blf_drake.scenario.stiffness import StepPrediction, predict_steps
 from blf_drake.scenario.uncertainty import certify_scenario, parameter_term_from_zero
 
 #: The keys every design's JSON entry has (a contract).
@@ -116,6 +119,17 @@ def result_json(result: DesignResult) -> dict:
             },
             "notes": result.notes,
             "a_priori": a_priori_json(result),
+            "predicted_steps": {
+                name: {
+                    "steps": p.steps,
+                    "max_steps": p.budget,
+                    "refused": p.refused,
+                    "stiff": p.stiff,
+                    "fastest_rate": p.fastest_rate,
+                    "stable_step": p.stable_step,
+                }
+                for name, p in step_predictions(result).items()
+            },
         }
     )
 
@@ -261,4 +275,35 @@ def format_report(result: DesignResult) -> str:
         "arm); RK2 step and sample period from it",
     ]
     notes = [f"note: {note}" for note in result.notes]
-    return "\n".join([*intro, "", *lines, *a_priori_lines(result), *notes])
+    return "\n".join(
+        [*intro, "", *lines, *a_priori_lines(result), *step_lines(result), *notes]
+    )
+
+
+def step_predictions(result: DesignResult) -> dict[str, StepPrediction]:
+    """The steps a run of each designed barrier design is predicted to take
+    (:func:`blf_drake.scenario.stiffness.predict_steps`)."""
+    return {name: predict_steps(result.prepared, name) for name in DESIGNS}
+
+
+def step_lines(result: DesignResult) -> list[str]:
+    """The designed scenario's runs: their predicted steps, and a warning
+    where ``run`` would refuse them (or they come near the budget)."""
+    lines, refused = [], False
+    for prediction in step_predictions(result).values():
+        if prediction.refused and refused:  # the cause and remedies said once
+            lines.append(
+                f"warning: run refuses design {prediction.design} too (about "
+                f"{prediction.steps:.3g} steps)"
+            )
+        elif prediction.refused:
+            refused = True
+            lines.append(
+                "warning: run refuses the designed scenario as it is: "
+                + prediction.refusal()
+            )
+        elif prediction.warned:
+            lines.append(f"warning: {prediction.warning()}")
+        else:
+            lines.append(f"steps predicted: {prediction.summary()}")
+    return lines

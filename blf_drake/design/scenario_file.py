@@ -20,7 +20,12 @@ from pydrake.multibody.parsing import ModelDirectives
 
 from blf_drake.atomic_files import WriteError, write_file
 from blf_drake.design.gains import DESIGNS, DesignResult
-from blf_drake.design.report import certified_text, plain, vector_text
+from blf_drake.design.report import (
+    certified_text,
+    plain,
+    step_predictions,
+    vector_text,
+)
 from blf_drake.model.arms import shipped_models
 from blf_drake.scenario import prepare
 from blf_drake.scenario.loading import parse_scenario
@@ -212,11 +217,14 @@ def controller_yaml(result: DesignResult) -> list[str]:
     return lines
 
 
-def scenario_yaml(result: DesignResult, folder: Path) -> str:
-    """The designed scenario as the text of a file in ``folder``."""
+def scenario_yaml(result: DesignResult, folder: Path, intro: str = "") -> str:
+    """The designed scenario as the text of a file in ``folder``; ``intro``
+    (a paragraph) commented at its top. A run predicted past its step
+    budget is said there too (:func:`blf_drake.design.report.step_predictions`)."""
     s = result.scenario
     data = scenario_data(s, folder)
-    head = _comment(
+    head = _comment(intro, "") if intro else []
+    head += _comment(
         f"Designed by `python -m blf_drake design` from scenario '{result.source}': "
         "the barrier designs' k and kn chosen for the theorem's conditions with a "
         f"{result.margin:.0%} margin and the least fastest rate of the loop "
@@ -224,6 +232,12 @@ def scenario_yaml(result: DesignResult, folder: Path) -> str:
         "which condition it satisfies.",
         "",
     )
+    refused = [p for p in step_predictions(result).values() if p.refused]
+    if refused:
+        worst = max(refused, key=lambda p: p.steps)
+        head += _comment(
+            f"WARNING: run refuses this scenario as it is: {worst.refusal()}", ""
+        )
     before = {
         k: v
         for k, v in data.items()
@@ -236,16 +250,17 @@ def scenario_yaml(result: DesignResult, folder: Path) -> str:
     return text + (_dump(after) if after else "")
 
 
-def write_scenario(result: DesignResult, path: Path) -> None:
+def write_scenario(result: DesignResult, path: Path, intro: str = "") -> None:
     """Writes the designed scenario once it is checked to load to the same
     gains, whole or not at all (:mod:`blf_drake.atomic_files`): a file
-    already at ``path`` is replaced only by a good one."""
+    already at ``path`` is replaced only by a good one. ``intro``: see
+    :func:`scenario_yaml`."""
     folder = path.parent.absolute()
     try:  # (there first: its paths are relative to it, and resolved through it)
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise WriteError(error.errno, error.strerror, str(path)) from None
-    text = scenario_yaml(result, folder)
+    text = scenario_yaml(result, folder, intro)
     again = parse_scenario(text)  # as load_scenario would read it from path
     again.name, again.folder = path.stem, str(folder)
     again = prepare(again)

@@ -8,9 +8,10 @@ shapes and types). :func:`prepare` (:mod:`.check`, with :mod:`.parts`,
 against the arm before anything runs and builds its objects
 (:mod:`.prepared`); :func:`build_loop` (:mod:`.build`, the composition
 root) turns it into one design's closed-loop Diagram; :func:`run_design`
-(:mod:`.run`) simulates it and :func:`report_design` (:mod:`.report`) gives
-its JSON report. Errors are :class:`ScenarioError`, naming the field and its
-value.
+(:mod:`.run`) simulates it, its steps predicted first (:mod:`.stiffness`,
+on the loop linearized along the trajectory, :mod:`.loop_rates`), and
+:func:`report_design` (:mod:`.report`) gives its JSON report. Errors are
+:class:`ScenarioError`, naming the field and its value.
 
 Uses: :mod:`blf_drake.analysis`, :mod:`blf_drake.systems`,
 :mod:`blf_drake.model`, :mod:`blf_drake.law`.

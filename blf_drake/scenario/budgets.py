@@ -99,6 +99,26 @@ def check_scenario_budgets(
             f"samples every {log_period:g} s x {values} values x 8 bytes = "
             f"{log_mb:.4g} MB; its desired-regressor table: {table_mb:.4g} MB)"
         )
+    period, cause = shortest_period(integrator, faults, sample_period, where)
+    steps = duration / period
+    if steps > integrator.max_steps:
+        raise ScenarioError(
+            f"{cause}; over duration = {duration:g} s that is {steps:.4g} steps, "
+            f"more than simulator.max_steps = {integrator.max_steps}"
+        )
+
+
+def shortest_period(
+    integrator: IntegratorSettings,
+    faults: Faults,
+    sample_period: float,
+    where: str = "the run",
+) -> tuple[float, str]:
+    """The longest step a run can take, and why: the least of
+    ``max_step_size``, the log period and the noise and controller sample
+    periods (Drake ends a step at each of those events). ``where`` starts
+    the log period's cause."""
+    log_period = integrator.log_period
     h = integrator.max_step_size
     step = (
         f"a fixed step of {h:g} s" if integrator.fixed_step else f"steps of <= {h:g} s"
@@ -126,13 +146,7 @@ def check_scenario_budgets(
                 "every controller sample",
             )
         )
-    period, cause = min(periods, key=lambda item: item[0])
-    steps = duration / period
-    if steps > integrator.max_steps:
-        raise ScenarioError(
-            f"{cause}; over duration = {duration:g} s that is {steps:.4g} steps, "
-            f"more than simulator.max_steps = {integrator.max_steps}"
-        )
+    return min(periods, key=lambda item: item[0])
 
 
 def check_accuracy(integrator: IntegratorSettings, Delta: np.ndarray) -> None:

@@ -14,7 +14,7 @@ that cannot resolve the bound (:mod:`.budgets`). The parts are checked in
 import numpy as np
 
 from blf_drake.analysis.chi_bound import estimate_rho
-from blf_drake.law.barriers import GAIN_DESIGNS, make_gain_design
+from blf_drake.law.barriers import BARRIER_CAP_MARGIN, GAIN_DESIGNS, make_gain_design
 from blf_drake.law.control_law import ControlGains, check_vector
 from blf_drake.model import limits
 from blf_drake.scenario.budgets import check_accuracy, check_scenario_budgets
@@ -180,6 +180,15 @@ def prepare(
             raise ScenarioError(
                 f"initial_state.q[{i}] = {q0[i]}: the initial error |e_{i + 1}(0)| = "
                 f"{abs(e0[i]):.6g} must be < controller.Delta[{i}] = {Delta[i]}"
+            )
+        barrier = [name for name, d in designs.items() if d.constrains_error]
+        cap = (1.0 - BARRIER_CAP_MARGIN) * Delta[i]
+        if barrier and abs(e0[i]) >= cap:
+            raise ScenarioError(
+                f"initial_state.q[{i}] = {q0[i]}: the initial error |e_{i + 1}(0)| = "
+                f"{abs(e0[i]):.9g} is at or past the gain's cap (1 − "
+                f"{BARRIER_CAP_MARGIN:g}) controller.Delta[{i}] = {cap:.9g} of "
+                f"{', '.join(barrier)}, where the law holds its gain: start inside it"
             )
     prepared = PreparedScenario(
         s,

@@ -63,6 +63,9 @@ class PreparedScenario:
     #: The certificate over the ``uncertainty:`` set, once computed
     #: (:func:`blf_drake.scenario.uncertainty.certify_scenario`).
     _certificates: dict = dataclasses.field(default_factory=dict, repr=False)
+    #: The loop linearized along the trajectory and its eigenvalues, once
+    #: computed (:func:`blf_drake.scenario.stiffness.predict_steps`).
+    _loop_rates: dict = dataclasses.field(default_factory=dict, repr=False)
 
     def true_segments(self, duration: float = math.inf) -> list:
         """[(t_k, context of ``plant``)]: the true parameters from each t_k on
@@ -90,14 +93,15 @@ class PreparedScenario:
         return _model_fields(self.scenario) == _model_fields(scenario)
 
     def share_tables(self, other: "PreparedScenario") -> None:
-        """Uses (and adds to) ``other``'s Yd tables: for a scenario of the
-        same model (:meth:`same_model`)."""
+        """Uses (and adds to) ``other``'s Yd tables and loop rates: for a
+        scenario of the same model (:meth:`same_model`)."""
         if not other.same_model(self.scenario):
             raise ValueError(
                 f"scenario {self.scenario.name} has another model than "
                 f"{other.scenario.name}: its Yd tables are its own"
             )
         self._tables = other._tables
+        self._loop_rates = other._loop_rates
 
     @property
     def design_names(self) -> list[str]:

@@ -12,6 +12,7 @@ from blf_drake.scenario.budgets import check_budgets
 from blf_drake.scenario.build import build_loop
 from blf_drake.scenario.prepared import PreparedScenario
 from blf_drake.scenario.schema import ScenarioError
+from blf_drake.scenario.stiffness import check_steps
 from blf_drake.systems.controller import ConstrainedAdaptiveController
 from blf_drake.systems.diagram import ClosedLoop
 from blf_drake.systems.faults import replay_lyapunov
@@ -48,7 +49,8 @@ def simulate_design(
     from the state's log (:func:`analysis_logging`; the same values to
     1e-10, at more cost: the bench compares the two). Refuses
     (ScenarioError) a design the scenario does not have, and a
-    ``duration`` past the scenario's budgets (:func:`check_budgets`).
+    ``duration`` past the scenario's budgets (:func:`check_budgets`), its
+    predicted steps too (:func:`blf_drake.scenario.stiffness.check_steps`).
     """
     loop, duration = design_loop(
         prepared, design, duration, meshcat=meshcat, log_ports=log_ports
@@ -79,6 +81,7 @@ def design_loop(
     ):
         raise ScenarioError(f"duration = {duration!r}: must be a number > 0")
     check_budgets(prepared, duration)
+    check_steps(prepared, duration, [design])  # a stiff loop, before it runs
     # The table serves the paper's designs; the baselines have their own laws.
     table = prepared.desired_regressor(duration) if design in prepared.designs else None
     loop = build_loop(

@@ -19,6 +19,7 @@ import dataclasses
 import functools
 import math
 
+import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import (
     ApplySimulatorConfig,
@@ -35,6 +36,23 @@ from pydrake.systems.primitives import ConstantVectorSource, Integrator
 DEFAULT_MAX_STEPS = 500_000
 #: The loggers' sample period [s] (a fixed-step run: see IntegratorSettings).
 LOG_PERIOD = 1e-3
+#: The stability polynomial R(z) of Drake's explicit schemes, coefficients of
+#: z⁰, z¹, …: a step h multiplies ẋ = λx by R(hλ) (measured on Drake's own
+#: integrators in the tests: RK3 and Bogacki–Shampine propagate the third-
+#: order solution, RK5 is Dormand–Prince's fifth-order one). Left out:
+#: semi_explicit_euler (explicit Euler on a first-order system, another
+#: region on q̈ = f(q, q̇)) and cenic.
+STABILITY_POLYNOMIALS = {
+    "explicit_euler": (1.0, 1.0),
+    "runge_kutta2": (1.0, 1.0, 1 / 2),
+    "runge_kutta3": (1.0, 1.0, 1 / 2, 1 / 6),
+    "bogacki_shampine3": (1.0, 1.0, 1 / 2, 1 / 6),
+    "runge_kutta5": (1.0, 1.0, 1 / 2, 1 / 6, 1 / 24, 1 / 120, 1 / 600),
+}
+#: Drake's implicit schemes: A-stable, their step is not limited by how fast
+#: the loop is (only by the accuracy), at the cost of a Jacobian of the whole
+#: diagram by finite differences (a Python controller has no AutoDiff).
+IMPLICIT_SCHEMES = ("implicit_euler", "radau1", "radau3", "velocity_implicit_euler")
 
 
 @dataclasses.dataclass
@@ -82,6 +100,58 @@ class IntegratorSettings:
             target_realtime_rate=0.0,
             publish_every_time_step=False,
         )
+
+
+def stable_step(scheme: str, eigenvalues: np.ndarray) -> float | None:
+    """The largest step h at which ``scheme`` keeps ẋ = A x stable, A having
+    ``eigenvalues``: :func:`explicit_stable_step` of its stability polynomial,
+    ``inf`` for an implicit scheme, None where it is not known (cenic,
+    semi_explicit_euler)."""
+    if scheme in IMPLICIT_SCHEMES:
+        return math.inf
+    polynomial = STABILITY_POLYNOMIALS.get(scheme)
+    return None if polynomial is None else explicit_stable_step(eigenvalues, polynomial)
+
+
+def explicit_stable_step(eigenvalues: np.ndarray, polynomial) -> float:
+    """The largest h with |R(hλ)| ≤ 1 for every λ, R(z) = Σ polynomial[k] zᵏ.
+
+    Per λ = |λ| φ, |R(u φ)|² − 1 is a real polynomial in u = h|λ| with a
+    root at 0; the stable u run from 0 to its first root past which it is
+    positive. 0 if some λ has none (Re λ > 0; for RK2 the imaginary axis);
+    zero eigenvalues are skipped, ``inf`` if every one is zero.
+    """
+    a = np.asarray(polynomial, dtype=float)
+    lam = np.asarray(eigenvalues, dtype=complex).ravel()
+    scale = float(np.max(np.abs(lam), initial=0.0))
+    # |R(λ̄)| = |R(λ)| (real coefficients): the upper half-plane; zeros skipped.
+    lam = np.unique(np.where(lam.imag < 0, np.conj(lam), lam))
+    lam = lam[np.abs(lam) > 1e-12 * scale]
+    if len(lam) == 0:
+        return math.inf
+    size = np.abs(lam)
+    b = a * (lam / size)[:, None] ** np.arange(len(a))
+    # |R|² − 1 over u, lowest power first: one row per λ (degree 2d − 1).
+    c = np.array([np.convolve(row, np.conj(row)).real[1:] for row in b])
+    m = c.shape[1] - 1
+    companion = np.zeros((len(lam), m, m))
+    companion[:, 0, :] = -c[:, -2::-1] / c[:, -1:]
+    companion[:, np.arange(1, m), np.arange(m - 1)] = 1.0
+    roots = np.linalg.eigvals(companion)
+    real = (roots.real > 0) & (np.abs(roots.imag) <= 1e-9 * np.abs(roots))
+    edges = np.sort(np.where(real, roots.real, np.inf), axis=1)
+    # Interval k runs from low[k] to high[k] (inf: padding past the roots).
+    low = np.hstack([np.zeros((len(lam), 1)), edges])
+    high = np.hstack([edges, np.full((len(lam), 1), np.inf)])
+    inside = np.where(np.isfinite(high), 0.5 * (low + high), 2.0 * low + 1.0)
+    inside = np.where(np.isfinite(low), inside, 0.0)
+    value = np.zeros_like(inside)
+    for k in range(c.shape[1] - 1, -1, -1):  # Horner, inside every interval
+        value = value * inside + c[:, k : k + 1]
+    # The first interval where |R| > 1 (u is scaled: the values are O(1)).
+    unstable = (value > 1e-12) | ~np.isfinite(low)
+    u = low[np.arange(len(lam)), np.argmax(unstable, axis=1)]
+    return float(np.min(u / size))
 
 
 def integration_schemes() -> list[str]:
