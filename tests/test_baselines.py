@@ -269,7 +269,8 @@ def test_baseline_runs_through_connect_closed_loop_by_hand():
         (
             "idc_exact: {kp: [25.0, 25.0], kd: [10.0, 10.0]}",
             "idc_exact: {kd: [10.0, 10.0]}",
-            r"controller.designs.idc_exact.kp = \[\]: must have 2 entries, not 0",
+            r"controller.designs.idc_exact.kp = \[\]: missing: it must have 2 "
+            r"entries, not 0",
         ),
         (
             "idc_exact: {kp: [25.0, 25.0], kd: [10.0, 10.0]}",

@@ -487,3 +487,21 @@ def test_run_json_onto_a_sweep_file_is_refused(tmp_path, capsys):
     assert main(["run", "paper", "--duration", "0.05", "--json", str(records)]) == 2
     assert "is a sweep's records file" in capsys.readouterr().err
     assert records.read_text() == before
+
+
+def test_newcomers_mistakes_are_named_as_such(tmp_path):
+    """Issue 21's wording items: a missing vector named missing, a folder
+    named a folder, a file name of a shipped scenario pointed to it, a name
+    given to prepare pointed to load_scenario."""
+    from blf_drake.scenario import ScenarioError, load_scenario, prepare
+
+    s = load_scenario("paper")
+    s.initial_state.v = []
+    with pytest.raises(ScenarioError, match=r"initial_state.v = \[\]: missing: it"):
+        prepare(s)
+    with pytest.raises(ScenarioError, match=r"is a folder, not a scenario file"):
+        load_scenario(str(tmp_path))
+    with pytest.raises(ScenarioError, match=r"did you mean the shipped scenario 'iiwa"):
+        load_scenario("iiwa14.yaml")
+    with pytest.raises(ScenarioError, match=r"prepare\(load_scenario\('paper'\)\)"):
+        prepare("paper")

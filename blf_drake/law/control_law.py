@@ -33,8 +33,9 @@ def check_vector(
     if array.ndim != 1:
         raise ValueError(f"{name} = {shown}: must be a list of numbers")
     if size is not None and array.size != size:
+        missing = "missing: it " if array.size == 0 else ""
         raise ValueError(
-            f"{name} = {shown}: must have {size} entries, not {array.size}"
+            f"{name} = {shown}: {missing}must have {size} entries, not {array.size}"
         )
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name} = {shown}: must be finite (no NaN or infinity)")

@@ -26,10 +26,21 @@ def find_scenario(name_or_path: str) -> Path:
     if candidate.is_file():
         return Path(str(candidate))
     path = Path(name_or_path).expanduser()
+    if path.is_dir():
+        raise ScenarioError(
+            f"scenario '{name_or_path}': is a folder, not a scenario file (name "
+            "the YAML file in it)"
+        )
     if not path.is_file():
+        stem = Path(name_or_path).stem
+        hint = (
+            f"; did you mean the shipped scenario '{stem}'?"
+            if stem in shipped_scenarios() and stem != name_or_path
+            else ""
+        )
         raise ScenarioError(
             f"scenario '{name_or_path}': no such file nor shipped scenario "
-            f"({', '.join(shipped_scenarios())})"
+            f"({', '.join(shipped_scenarios())}){hint}"
         )
     return path
 

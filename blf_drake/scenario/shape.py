@@ -144,8 +144,14 @@ def check_types(scenario: Scenario) -> None:
     or list belongs is named here, before any check reads it.
     """
     if not isinstance(scenario, Scenario):
+        hint = (
+            f" (a name or a path: load it first, prepare(load_scenario({scenario!r})))"
+            if isinstance(scenario, str)
+            else ""
+        )
         raise ScenarioError(
             f"scenario = {_shown(scenario)}: must be a blf_drake.scenario.Scenario"
+            f"{hint}"
         )
     _check_instance(Scenario, scenario, "")
 
