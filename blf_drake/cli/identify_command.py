@@ -82,10 +82,7 @@ def add_identify_parser(commands, common: dict, scenario_help: str) -> None:
 
 def identify_command(args: argparse.Namespace) -> int:
     """Identifies, prints, writes; returns 0."""
-    for path in args.logs:
-        for option, output in (("--write", args.write), ("--plots", args.plots)):
-            if output is not None and output.absolute() == path.absolute():
-                raise ScenarioError(f"{option} {output}: is a log this command reads")
+    # Outputs onto the logs it reads are refused by cli.output_paths.
     try:
         settings = IdentificationSettings(
             cutoff=args.cutoff,

@@ -1,18 +1,12 @@
 """The closed loop linearized at e = r = θ̃ = 0 along the trajectory: its
 fastest rate, RK2's largest stable step and the largest sample period.
 
-With r = ė + α e, the closed-loop error system (eq. 21)
-
-    M ṙ = −C r − Kr r − Ke(e) e + χ − (kn ρ1² + ρ2) r + Yd θ̃,   θ̃' = −Γ Ydᵀ r
-
-linearized at e = r = θ̃ = 0, with M = M(qd(t)), Yd = Yd(t) frozen at a
-sample t of the trajectory and D = Kr + kn ρ1² + ρ2, is
-
-    M ë + (D' + M α) ė + (K' + D' α) e = Yd θ̃,   θ̃' = −Γ Ydᵀ (ė + α e),
-    D' = D + C(qd, qd') − ∂χ/∂r,   K' = Ke(0) − ∂χ/∂e,
-
-θ̃ reduced to the directions Yd(t) excites (θ̃ = Γ^½ V c, Yd Γ^½ = U S Vᵀ:
-the others do not move). Three ways to use it, all maxima over the samples:
+The linearized loop itself (eq. 21 at e = r = θ̃ = 0, M and Yd frozen at
+each sample, θ̃ reduced to the directions Yd(t) excites) is derived in
+:mod:`blf_drake.scenario.loop_rates`, which this module uses; D = Kr +
+kn ρ1² + ρ2, D' = D + C(qd, qd') − ∂χ/∂r, K' = Ke(0) − ∂χ/∂e there (it
+lives below the designer so that a run's steps are predicted before it
+simulates). Three ways to use it, all maxima over the samples:
 
 - :func:`model_rate`: the law's blocks alone (C and ∂χ left out), the
   second-order pencil M ë + (D + M α) ė + (Ke(0) + D α) e = Yd θ̃. It is

@@ -172,14 +172,10 @@ def _identify(logs, plant, settings, arm, base) -> Identification:
     ls = weighted_least_squares(
         Y_fit, samples.tau_fit, list(base.parameter_names), samples.samples
     )
-    weight = 1.0 / np.maximum(ls.joint_sigma, max(ls.joint_sigma.max() * 1e-6, 1e-300))
-    K, n, r = Y_fit.shape
-    Q, R = np.linalg.qr((Y_fit * weight[None, :, None]).reshape(K * n, r))
-    y = Q.T @ (samples.tau_fit * weight[None, :]).reshape(K * n)
     bodies, joints = len(full.bodies), len(full.joints)
     theta_full = consistent_estimate(
-        R,
-        y,
+        ls.R,
+        ls.projected_torque,
         T,
         nominal,
         bodies,

@@ -46,6 +46,10 @@ class LeastSquaresFit:
     #: cond of the fitted rows with unit columns, and their singular values.
     condition_number: float
     singular_values: np.ndarray
+    #: Q R = the weighted rows and Qᵀ y the weighted τ: the fit's data term
+    #: ‖R θ_b − Qᵀ y‖² (up to a constant), which the consistent estimate uses.
+    R: np.ndarray
+    projected_torque: np.ndarray
     #: f, the factor the covariance counts for correlated residuals.
     covariance_inflation: float = 1.0
 
@@ -110,11 +114,11 @@ def weighted_least_squares(
     weighted_residual = yw - Ww @ theta
     s2 = float(np.sum(weighted_residual**2) / (K * n - r))
     inflation = correlation_time(weighted_residual.reshape(K, n))
-    _, R = np.linalg.qr(Ww)
+    Q, R = np.linalg.qr(Ww)
     R_inv = np.linalg.solve(R, np.eye(r))
     covariance = inflation * s2 * (R_inv @ R_inv.T)
     return LeastSquaresFit(
-        theta, covariance, sigma, condition, singular_values, inflation
+        theta, covariance, sigma, condition, singular_values, R, Q.T @ yw, inflation
     )
 
 
