@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 LAB_STAMP := $(VENV)/.installed-notebooks
 
-.PHONY: demo test lint notebooks lab bench clean venv
+.PHONY: demo test test-stress lint notebooks lab bench clean venv
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -37,6 +37,13 @@ lab: $(LAB_STAMP)
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest -q
+
+# The tests marked `concurrency` (processes, signals, sockets, timing),
+# STRESS_RUNS times in a row beside a CPU hog per core: run it before landing
+# such a test.
+STRESS_RUNS ?= 20
+test-stress: $(STAMP)
+	$(BIN)/python tests/stress.py --runs $(STRESS_RUNS)
 
 bench: $(STAMP)
 	$(BIN)/python -m blf_drake.bench --json results/bench.json --scaling

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from blf_drake.formatting import seconds
 from blf_drake.systems.simulation import SimulationResult
 
 
@@ -43,14 +44,15 @@ def assert_within_bounds(result: SimulationResult, Delta=None) -> None:
         worst = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
         raise AssertionError(
             f"{name}: |e_{i + 1}| = {e[k, i]:.6g} >= Δ_{i + 1} = {Delta[i]:.6g} at "
-            f"t = {result.t[k]:.6g} s (the first of {int(np.count_nonzero(out.any(1)))}"
-            f" samples out; worst {ratio[worst]:.6g} Δ_{worst[1] + 1} at t = "
-            f"{result.t[worst[0]]:.6g} s)"
+            f"t = {seconds(result.t[k])} s (the first of "
+            f"{int(np.count_nonzero(out.any(1)))} samples out; worst "
+            f"{ratio[worst]:.6g} Δ_{worst[1] + 1} at t = "
+            f"{seconds(result.t[worst[0]])} s)"
         )
     if result.first_violation_time is not None:
         raise AssertionError(
             f"{name}: |e| left the bound between two logged samples, first at "
-            f"t = {result.first_violation_time:.6g} s"
+            f"t = {seconds(result.first_violation_time)} s"
         )
 
 
@@ -65,7 +67,8 @@ def assert_lyapunov_decreasing(result: SimulationResult, tol: float = 1e-9) -> N
     if np.any(rising):
         k = int(np.argmax(rising))
         raise AssertionError(
-            f"{name}: V̇ = {result.Vdot[k]:.6g} > {tol:g} at t = {result.t[k]:.6g} s "
+            f"{name}: V̇ = {result.Vdot[k]:.6g} > {tol:g} at "
+            f"t = {seconds(result.t[k])} s "
             f"(the first of {int(np.count_nonzero(rising))} samples; largest "
             f"{np.max(result.Vdot):.6g})"
         )
@@ -75,8 +78,9 @@ def assert_lyapunov_decreasing(result: SimulationResult, tol: float = 1e-9) -> N
     if np.any(up):
         k = int(np.argmax(up))
         raise AssertionError(
-            f"{name}: V rose by {rise[k]:.6g} from t = {result.t[k]:.6g} s to "
-            f"{result.t[k + 1]:.6g} s (V = {result.V[k]:.6g} -> {result.V[k + 1]:.6g};"
+            f"{name}: V rose by {rise[k]:.6g} from t = {seconds(result.t[k])} s to "
+            f"{seconds(result.t[k + 1])} s (V = {result.V[k]:.6g} -> "
+            f"{result.V[k + 1]:.6g};"
             f" allowed {slack:.3g})"
         )
 

@@ -294,3 +294,20 @@ def test_an_unwritable_json_path_is_refused_before_measuring(tmp_path):
     assert done.returncode == 2
     assert f"--json {tmp_path}: is a folder, not a file" in done.stderr
     assert done.stdout == ""  # nothing was measured
+
+
+def test_a_report_that_cannot_be_written_is_one_line_and_status_3(monkeypatch, capsys):
+    """After the benchmark ran, a failed write (a full disk) lost the results
+    with a traceback; now the report is printed and the exit status is the
+    commands' 3 (written nothing; the write is atomic_files', tested there)."""
+    from blf_drake.bench import suite
+
+    monkeypatch.setattr(suite, "run", lambda **kw: {"measured": 1})
+    monkeypatch.setattr(suite, "format_report", lambda report: "the report")
+    assert suite.main(["--json", "/dev/full"]) == 3
+    captured = capsys.readouterr()
+    assert captured.out.strip() == "the report"
+    assert captured.err.strip() == (
+        "python -m blf_drake.bench: error: --json /dev/full: not written (No space "
+        "left on device); the report is above"
+    )

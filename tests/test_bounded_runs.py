@@ -339,3 +339,107 @@ def test_a_run_shorter_than_the_log_period_is_one_line(capsys):
     s.duration = 0.0005
     with pytest.raises(ScenarioError, match=r"shorter than the log period"):
         prepare(s)
+
+
+# ------------------------------------------------- a collapsed step, t = 0
+
+
+def test_a_collapsed_step_ends_the_run_in_seconds_with_the_cause():
+    """v(0) = 1e6 rad/s on an arm without velocity limits: steps of 4e-10 s.
+    It spent the whole default budget (500,000 steps, ~80 s); now it stops
+    after the collapse windows, naming the step, the need and the state."""
+    text = scenario(duration=0.3, v=("v: [0.0, 0.0]", "v: [1e6, 0]"))
+    result = run_design(prepare(parse_scenario(text)), "const")
+    assert result.status == "failed"
+    windows = barrier_monitor.COLLAPSE_WINDOW * barrier_monitor.COLLAPSE_WINDOWS
+    assert windows <= result.steps <= windows + barrier_monitor.COLLAPSE_WINDOW
+    assert "the step size collapsed to" in result.message
+    assert "more than 10 x simulator.max_steps = 500000" in result.message
+    assert "|v| up to 1.00" in result.message  # the runaway velocity
+
+
+def _monitor_of_a_built_loop(duration: float, max_steps: int):
+    prepared = prepare(parse_scenario(scenario(duration=duration)))
+    loop = build_loop(prepared, "tan")
+    from pydrake.systems.analysis import Simulator
+
+    simulator = Simulator(loop.diagram)
+    monitor = barrier_monitor.BarrierMonitor(loop, simulator, duration, max_steps)
+    return monitor, simulator.get_context()
+
+
+def test_a_transient_of_small_steps_does_not_stop_a_run():
+    """Windows of collapsed steps fewer than COLLAPSE_WINDOWS in a row (as
+    near the barrier, where the error control shrinks the step) stop nothing;
+    the same number in a row does."""
+    window, count = barrier_monitor.COLLAPSE_WINDOW, barrier_monitor.COLLAPSE_WINDOWS
+    monitor, context = _monitor_of_a_built_loop(20.0, 500_000)
+    t, steps = 0.0, 0
+
+    def advance(step: float) -> str | None:
+        nonlocal t, steps
+        t, steps = t + window * step, steps + window
+        return monitor._collapse(context, t, steps)
+
+    for _ in range(3):
+        for _ in range(count - 1):
+            assert advance(1e-7) is None  # needs ~2e8 steps: collapsed
+        assert advance(1e-3) is None  # recovered: the count starts again
+    for _ in range(count - 1):
+        assert advance(1e-7) is None
+    assert "collapsed to 1e-07 s" in advance(1e-7)
+
+
+def test_a_run_short_of_its_budget_is_never_called_collapsed():
+    """At the budget's own pace (duration / max_steps per step) the run needs
+    its budget, not ten times it."""
+    monitor, context = _monitor_of_a_built_loop(1.0, 100_000)
+    window = barrier_monitor.COLLAPSE_WINDOW
+    step = 1.0 / 100_000
+    for k in range(1, 20):
+        assert monitor._collapse(context, k * window * step, k * window) is None
+
+
+@pytest.mark.parametrize(
+    "old, new, match",
+    [
+        (
+            "amplitude: [0.7, 1.2]",
+            "amplitude: [1e300, 1.2]",
+            r"trajectory: the torque the arm needs to follow it, τd_1 = nan",
+        ),
+        ("ramp: 0.3}", "ramp: 1e300}", r"trajectory: qd''_1 = nan rad/s² at t = 0 s"),
+        (
+            "theta_hat0_scale: 0.0",
+            "theta_hat0_scale: 1e300",
+            r"theta_hat0_scale = 1e\+300: θ̂\(0\) \(largest entry .*\) puts V\(0\)'s "
+            r"parameter term .* at inf",
+        ),
+    ],
+)
+def test_values_that_overflow_at_t0_are_refused_naming_the_field(old, new, match):
+    """Each ran to NaN at t = 0 with numpy warnings and 'failed'."""
+    refused(scenario(x=(old, new)), match)
+
+
+def test_every_early_time_down_to_1e_300_is_checked():
+    from blf_drake.scenario.overflow import sample_times
+
+    times = sample_times(0.5)
+    assert times[0] == 0.0 and np.all(np.diff(times) > 0)
+    assert 1e-300 in times and 1e-3 in times and times[-1] == 0.5
+    assert np.count_nonzero(times < 1e-3) == 298
+
+
+def test_an_initial_velocity_past_the_model_limit_is_refused():
+    """The iiwa14's joint 1 is limited to 1.4835 rad/s in its model."""
+    text = find_scenario("iiwa14").read_text()
+    old = "v: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]"
+    assert old in text
+    text = text.replace(old, "v: [2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]")
+    with pytest.raises(
+        ScenarioError,
+        match=r"initial_state.v\[0\] = 2 rad/s: outside the velocity limits "
+        r"\[-1.4835\d*, 1.4835\d*\] of joint 'joint_1'",
+    ):
+        prepare(parse_scenario(text))

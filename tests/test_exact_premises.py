@@ -20,6 +20,7 @@ import pytest
 
 from blf_drake.analysis.solution import SOLUTION_RTOL
 from blf_drake.cli.main import main
+from blf_drake.formatting import seconds
 from blf_drake.law.barriers import BARRIER_CAP_MARGIN
 from blf_drake.outputs.tables import theorem_cell
 from blf_drake.scenario import (
@@ -179,7 +180,8 @@ def test_a_crossed_run_reports_the_crossing_the_monitor_saw(crossed):
     assert report["barrier_domain_first_time"] == result.cap_times[0] > result.t[-1]
     assert "reached the barrier's cap" in report["message"]
     assert report["guarantee_observed"] is False
-    assert f"reached Δ_i at t = {crossing['time']:.6g} s" in report["guarantee_detail"]
+    crossed_at = f"reached Δ_i at t = {seconds(crossing['time'])} s"
+    assert crossed_at in report["guarantee_detail"]
 
 
 def test_a_real_crossing_is_judged_not_left_out():

@@ -181,6 +181,7 @@ def test_no_robot_is_a_watchdog_stop():
     assert len(run.log["t"]) == 0
 
 
+@pytest.mark.concurrency
 def test_ctrl_c_stops_with_status_130_and_keeps_the_log():
     setup = MakeHardwareSetup(_scenario("iiwa"), "iiwa", lcm_url="memq://")
     lcm = DrakeLcm("memq://")

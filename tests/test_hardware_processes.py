@@ -23,6 +23,9 @@ from blf_drake.cli.main import main
 from blf_drake.hardware.setup import MakeHardwareSetup
 from blf_drake.scenario import load_scenario, run_design
 
+# Processes, signals or timing: make test-stress runs these beside a CPU hog.
+pytestmark = pytest.mark.concurrency
+
 #: Generous: the tests wait on other processes, on a busy machine.
 TIMEOUT = 120.0
 _ports = itertools.count()

@@ -13,6 +13,9 @@ import pytest
 from blf_drake.cli import run_command
 from blf_drake.cli.main import main
 
+# Processes, signals or timing: make test-stress runs these beside a CPU hog.
+pytestmark = pytest.mark.concurrency
+
 
 def test_run_keeps_the_finished_designs_when_interrupted(tmp_path, monkeypatch, capsys):
     real = run_command.run_design

@@ -139,3 +139,24 @@ def test_the_runner_writes_the_executed_copy_and_its_time(tmp_path):
     assert done.returncode == 0, done.stderr
     assert f"wrote {out / 'tiny.ipynb'} (" in done.stdout and " s)" in done.stdout
     assert sorted(p.name for p in out.iterdir()) == ["made.txt", "tiny.ipynb"]
+
+
+def test_an_executed_copy_that_cannot_be_written_is_one_line_and_status_3(
+    tmp_path, monkeypatch, capsys
+):
+    """It was written in place by nbformat: a failure left a part of it and a
+    traceback. Now whole or not at all: the earlier copy stays."""
+    from blf_drake.outputs import notebook_runner
+
+    notebook = tmp_path / "tiny.ipynb"
+    nbformat.write(nbformat.v4.new_notebook(), notebook)
+    out = tmp_path / "out"
+    (out / "tiny.ipynb").mkdir(parents=True)  # a folder where the copy goes
+    monkeypatch.setattr(
+        notebook_runner, "execute_notebook", lambda path, **kw: nbformat.read(path, 4)
+    )
+    assert notebook_runner.main([str(notebook), "--output-dir", str(out)]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith(f"{notebook_runner.PROG}: error: {out / 'tiny.ipynb'}:")
+    assert "not written" in err[-1]
+    assert (out / "tiny.ipynb").is_dir()  # left as it was

@@ -33,6 +33,9 @@ from blf_drake.sweep import records as sweep_records
 from blf_drake.sweep.monte_carlo import run_sweep
 from blf_drake.sweep.records import SweepFile, SweepSettings, sweep_header
 
+# Processes, signals or timing: make test-stress runs these beside a CPU hog.
+pytestmark = pytest.mark.concurrency
+
 RUN = ["run", "paper", "--duration", "0.05"]
 SWEEP = ["sweep", "paper", "--duration", "0.05", "--designs", "tan"]
 FULL = "No space left on device"

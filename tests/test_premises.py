@@ -16,6 +16,7 @@ import pytest
 from certified import assert_premises
 
 from blf_drake.analysis.metrics import PREMISES, THEOREM_KEYS
+from blf_drake.formatting import seconds
 from blf_drake.scenario import (
     build_loop,
     find_scenario,
@@ -149,7 +150,7 @@ def test_unsaturated_torque_fails_under_torque_limits():
     first = result.t[np.argmax(clipped)]
     detail = report["premises"]["unsaturated_torque"]["detail"]
     assert detail.startswith(
-        f"{clipped.sum()} of {len(result.t)} samples (first at t = {first:.6g} s) "
+        f"{clipped.sum()} of {len(result.t)} samples (first at t = {seconds(first)} s) "
         "clipped by the torque limits [5.0, 1.2] N·m"
     )
     assert f"joint 1: {over[:, 0].sum()}, joint 2: {over[:, 1].sum()}" in detail

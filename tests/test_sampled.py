@@ -169,6 +169,21 @@ def test_bracket_of_a_monotone_predicate():
         bracket_threshold(holds, 0.0, 1.0, 0.01)
 
 
+def test_a_bracket_of_two_adjacent_doubles_ends_the_bisection():
+    """rel_tol below a double's resolution (bracket_threshold itself takes
+    any > 0): the search ran 2,860 identical simulations in 200 s; it ends
+    once no double lies between the bracket's ends."""
+    calls = []
+
+    def holds(T):
+        calls.append(T)
+        return T <= 0.0123
+
+    lo, hi = bracket_threshold(holds, 1e-3, 1.0, 1e-300)
+    assert hi == np.nextafter(lo, np.inf) and lo <= 0.0123 < hi
+    assert len(calls) < 100 and len(set(calls)) == len(calls)
+
+
 def test_largest_period_brackets_a_real_failure(compare):
     """idc_exact on 1.5 s: holds at T_lo, fails at T_hi, each checked again."""
     search = largest_sample_period(

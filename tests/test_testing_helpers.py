@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from blf_drake import load_scenario, prepare, report_design, run_design
+from blf_drake.formatting import seconds
 from blf_drake.testing import (
     assert_lyapunov_decreasing,
     assert_theorem_conditions,
@@ -39,7 +40,7 @@ def test_leaving_the_bound_names_the_joint_time_value_and_bound(paper):
         assert_within_bounds(result)
     text = str(raised.value)
     assert text.startswith(f"const: |e_1| = {e[k, 0]:.6g} >= Δ_1 = 0.1 at t = ")
-    assert f"t = {result.t[k]:.6g} s" in text
+    assert f"t = {seconds(result.t[k])} s" in text
 
 
 def test_a_rise_of_v_names_the_interval(paper):

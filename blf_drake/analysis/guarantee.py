@@ -15,6 +15,7 @@ from blf_drake.analysis.premises import (
     sample_segments,
     when_text,
 )
+from blf_drake.formatting import seconds
 from blf_drake.law.barriers import GainDesign
 from blf_drake.systems.simulation import SimulationResult
 
@@ -49,7 +50,7 @@ def guarantee(
         problems.append(
             f"V rose by more than {tolerance:.3g} over "
             f"{int(np.count_nonzero(rose))} of {len(dV)} log intervals (first "
-            f"up to t = {t[1:][np.argmax(rose)]:.6g} s), by up to "
+            f"up to t = {seconds(t[1:][np.argmax(rose)])} s), by up to "
             f"{np.nanmax(np.where(rose, dV, -np.inf)):.3g}"
         )
     if design.constrains_error:
@@ -63,7 +64,8 @@ def guarantee(
             )
         elif result.crossing is not None:
             problems.append(
-                f"|e_i| reached Δ_i at t = {result.crossing['time']:.6g} s, between "
+                f"|e_i| reached Δ_i at t = {seconds(result.crossing['time'])} s, "
+                "between "
                 f"two log samples ({np.max(result.crossing['abs_e_over_delta']):.6g}"
                 " Δ_i)"
             )

@@ -23,6 +23,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context
 
 from blf_drake.analysis.solution import solution_accuracy
+from blf_drake.formatting import seconds
 from blf_drake.law.barriers import BARRIER_CAP_MARGIN, GainDesign
 from blf_drake.law.control_law import ControlGains
 from blf_drake.model.dynamics import inverse_dynamics
@@ -100,7 +101,7 @@ def when_text(t: np.ndarray, mask: np.ndarray) -> str:
     """E.g. ``12 of 5001 samples (first at t = 0.213 s)``."""
     return (
         f"{int(np.count_nonzero(mask))} of {len(mask)} samples "
-        f"(first at t = {t[np.argmax(mask)]:.6g} s)"
+        f"(first at t = {seconds(t[np.argmax(mask)])} s)"
     )
 
 
@@ -218,7 +219,7 @@ def premises(
         else _premise(
             False,
             f"Y θ_true is off the true arm's inverse dynamics by {residual:.3g} "
-            f"(relative, at t = {t_worst:.6g} s): the arm simulated is outside "
+            f"(relative, at t = {seconds(t_worst)} s): the arm simulated is outside "
             f"the model class of the regressor{name}",
         )
     )

@@ -33,6 +33,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from pydrake.systems.framework import Context
 
+from blf_drake.formatting import seconds
 from blf_drake.law.barriers import BARRIER_CAP_MARGIN, GainDesign
 from blf_drake.model.true_arm import segment_index
 from blf_drake.systems.interval_solver import IntervalSolver
@@ -169,7 +170,7 @@ def solution_accuracy(
             max_steps=REFERENCE_STEP_BUDGET - steps,
         )
         steps += end.steps
-        span = f"from t = {t[j]:.6g} s to {t_end:.6g} s"
+        span = f"from t = {seconds(t[j])} s to {seconds(t_end)} s"
         if not end.finished:
             why = (
                 f"the budget of {REFERENCE_STEP_BUDGET} steps in all"
@@ -178,7 +179,7 @@ def solution_accuracy(
             )
             return None, (
                 f"not decided: the loop solved again {span} ({accuracy}) stopped "
-                f"at t = {end.t:.6g} s after {end.steps} steps ({why}); "
+                f"at t = {seconds(end.t)} s after {end.steps} steps ({why}); "
                 f"{solved} of the {len(tasks)} intervals the logged V̇ does not "
                 "resolve agree"
             )
@@ -187,9 +188,9 @@ def solution_accuracy(
             i = int(np.argmax(ratio_end))
             own = end.max_abs_e_over_delta[i] >= 1.0 - BARRIER_CAP_MARGIN
             what = (
-                f"the step that ended at t = {t_end:.6g} s put |e_{i + 1}| at "
+                f"the step that ended at t = {seconds(t_end)} s put |e_{i + 1}| at "
                 f"{ratio_end[i]:.7g} Δ_{i + 1}, past the barrier; solved again "
-                f"from its state at t = {t[j]:.6g} s ({accuracy}) the loop "
+                f"from its state at t = {seconds(t[j])} s ({accuracy}) the loop "
             )
             if not own:
                 return False, (
@@ -207,7 +208,7 @@ def solution_accuracy(
         if not difference <= tolerance:
             return False, (
                 f"over the log interval {span} V went from {V[j]:.6g} to "
-                f"{V[j + 1]:.6g}; solved again from its state at t = {t[j]:.6g} s "
+                f"{V[j + 1]:.6g}; solved again from its state at t = {seconds(t[j])} s "
                 f"({accuracy}) the loop ends at V = {end.V:.6g}: {difference:.3g} "
                 f"apart, more than the tolerance {tol_text}; " + REMEDY
             )

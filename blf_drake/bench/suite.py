@@ -53,8 +53,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 from pathlib import Path
 
+from blf_drake.atomic_files import WriteError, write_file
 from blf_drake.bench.analysis import bench_analysis
 from blf_drake.bench.costs import (
     bench_regressor,
@@ -309,9 +311,16 @@ def main(argv: list[str] | None = None) -> int:
     report = run(quick=args.quick, scaling=args.scaling, hardware=args.hardware)
     print(format_report(report))
     if args.json is not None:
-        args.json.write_text(json.dumps(report, indent=2) + "\n")
+        try:  # whole or not at all: an earlier report stays if this fails
+            write_file(args.json, json.dumps(report, indent=2) + "\n")
+        except WriteError as error:
+            print(
+                f"{parser.prog}: error: --json {args.json}: not written "
+                f"({error.strerror}); the report is above",
+                file=sys.stderr,
+            )
+            return 3
     return 0
-
 
 
 def _unwritable(path: Path) -> str:

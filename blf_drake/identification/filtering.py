@@ -19,6 +19,8 @@ import dataclasses
 
 import numpy as np
 
+from blf_drake.formatting import seconds
+
 #: The Butterworth filter's order (run twice: order 8 in magnitude, no phase).
 ORDER = 4
 #: Cut-off periods dropped at either end of a log.
@@ -58,7 +60,7 @@ def sample_interval(t: np.ndarray, where: str = "log") -> float:
     if abs(dt[worst] - h) > UNIFORM_TOLERANCE * h:
         raise ValueError(
             f"{where}: t is not sampled uniformly (interval {dt[worst]:.6g} s "
-            f"at t = {t[worst]:.6g} s, median {h:.6g} s): resample it onto a "
+            f"at t = {seconds(t[worst])} s, median {h:.6g} s): resample it onto a "
             "uniform grid"
         )
     return h

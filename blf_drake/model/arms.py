@@ -120,7 +120,7 @@ def add_arm(plant: MultibodyPlant, arm: str | ArmSource) -> None:
         )
     with _warnings_once(source):
         parser = Parser(plant)
-        _apply_package_map(parser.package_map(), source)
+        apply_package_map(parser.package_map(), source)
         if not source.arm:
             _add_directives(plant, parser, source)
             return
@@ -170,7 +170,7 @@ def _first_line(error: Exception) -> str:
     return text.splitlines()[0] if text else type(error).__name__
 
 
-def _apply_package_map(package_map: PackageMap, source: ArmSource) -> None:
+def apply_package_map(package_map: PackageMap, source: ArmSource) -> None:
     """The project's models as ``blf_drake``, then the user's packages."""
     packages = {MODELS_PACKAGE: str(shipped_models_folder())}
     for name, folder in source.package_map.items():

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
+from blf_drake.formatting import seconds
 from blf_drake.model.excitation import FourierExcitation
 from blf_drake.model.trajectories import DesiredTrajectory, SineRamp
 
@@ -68,11 +69,21 @@ def peak_over_effort_limit(plant: MultibodyPlant, peak_tau) -> list[float | None
 def check_initial_position(plant: MultibodyPlant, q0: np.ndarray) -> None:
     """Refuses an initial position outside the model's joint range."""
     lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    _check_initial(plant, "initial_state.q", q0, lower, upper, "position", "")
+
+
+def check_initial_velocity(plant: MultibodyPlant, v0: np.ndarray) -> None:
+    """Refuses an initial velocity outside the model's velocity limits."""
+    lower, upper = plant.GetVelocityLowerLimits(), plant.GetVelocityUpperLimits()
+    _check_initial(plant, "initial_state.v", v0, lower, upper, "velocity", "/s")
+
+
+def _check_initial(plant, field, values, lower, upper, what, per) -> None:
     names, units = velocity_joint_names(plant), joint_units(plant)
-    for i in np.flatnonzero((q0 < lower) | (q0 > upper)):
+    for i in np.flatnonzero((values < lower) | (values > upper)):
         raise ValueError(
-            f"initial_state.q[{i}] = {q0[i]:.6g} {units[i][0]}: outside the "
-            f"position limits [{lower[i]:.6g}, {upper[i]:.6g}] of joint "
+            f"{field}[{i}] = {values[i]:.6g} {units[i][0]}{per}: outside the "
+            f"{what} limits [{lower[i]:.6g}, {upper[i]:.6g}] of joint "
             f"'{names[i]}' (the model's)"
         )
 
@@ -138,7 +149,7 @@ def check_trajectory_limits(
     unit = units[i][0] if what == "position" else f"{units[i][0]}/s"
     raise ValueError(
         f"trajectory: {symbol}_{i + 1} = {values[k, i]:.6g} {unit} at "
-        f"t = {times[k]:.6g} s is outside the {what} limits "
+        f"t = {seconds(times[k])} s is outside the {what} limits "
         f"[{low[i]:.6g}, {high[i]:.6g}] {unit} of joint '{names[i]}' "
         "(the model's): change the trajectory (amplitude, offset, frequency, "
         "knots)"

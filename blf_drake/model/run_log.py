@@ -57,6 +57,7 @@ from numpy.lib import format as npy_format
 from pydrake.multibody.plant import MultibodyPlant
 
 from blf_drake.atomic_files import replacing
+from blf_drake.formatting import seconds
 from blf_drake.model.limits import joint_units, velocity_joint_names
 
 #: The value of the ``run_log_format`` key this version reads and writes.
@@ -348,7 +349,7 @@ def _checked(log: RunLog) -> dict:
         if bad.size:
             k, i = bad[0]
             raise ValueError(
-                f"{key}[{k}, {i}] = {values[k, i]} (t = {t[k]:.6g} s, joint "
+                f"{key}[{k}, {i}] = {values[k, i]} (t = {seconds(t[k])} s, joint "
                 f"{_show(str(names[i]))}): samples must be finite"
             )
         series[key] = values

@@ -30,6 +30,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from blf_drake.atomic_files import WriteError, write_file
+
 if TYPE_CHECKING:
     import nbformat
 
@@ -166,7 +168,13 @@ def main(argv=None) -> int:
         notebook = execute_notebook(path, cwd=args.output_dir, env=env)
         wall = time.perf_counter() - start
         out = args.output_dir / path.name
-        nbformat.write(notebook, out)
+        try:
+            write_file(out, nbformat.writes(notebook))
+        except WriteError as error:
+            print(
+                f"{PROG}: error: {out}: not written ({error.strerror})", file=sys.stderr
+            )
+            return 3
         problems = output_problems(notebook)
         for problem in problems:
             print(f"{path}: {problem}", file=sys.stderr)

@@ -20,6 +20,10 @@ from blf_drake.model import limits
 from blf_drake.scenario.budgets import check_accuracy, check_scenario_budgets
 from blf_drake.scenario.hardware_check import check_hardware
 from blf_drake.scenario.initial_estimate import prepare_initial_estimate
+from blf_drake.scenario.overflow import (
+    check_initial_estimate_finite,
+    check_trajectory_finite,
+)
 from blf_drake.scenario.parts import (
     make_trajectory,
     prepare_baselines,
@@ -114,10 +118,21 @@ def prepare(
     check_mass_matrix(plant, q0, s.arm_source())
     checked(limits.check_initial_position, plant, q0)
     checked(limits.check_trajectory_limits, plant, trajectory, s.duration)
+    checked(limits.check_initial_velocity, plant, v0)
+    if reused is None:
+        check_trajectory_finite(plant, trajectory, s.duration)
     Delta = vector("controller.Delta", c.Delta, n)
     checked(limits.check_error_bounds, plant, Delta)
     check_accuracy(integrator, Delta)
     Gamma = vector("controller.Gamma", c.Gamma, p if len(c.Gamma) != 1 else 1)
+    check_initial_estimate_finite(
+        f"theta_hat0_scale = {s.theta_hat0_scale:g}"
+        if identified is None
+        else "theta_hat0",
+        regressor.parameters(plant.CreateDefaultContext()),
+        theta_hat0,
+        Gamma,
+    )
     alpha = vector("controller.alpha", c.alpha, n)
     kn = vector("controller.kn", [c.kn], 1)[0]
     rho_estimate = None

@@ -2,10 +2,14 @@
 non-physical inertia by a default one with a warning only; that warning is
 an error here. The mass matrix M(q0) must be positive definite (a massless
 link is fine where it carries a massive one; a massless last link is not).
+A drive element Drake dropped (written where it does not read it) and a
+``<mimic>`` joint (a constraint a continuous plant cannot simulate) are
+refused with the line of the file.
 """
 
 import contextlib
 import logging
+from pathlib import Path
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -13,6 +17,12 @@ from pydrake.systems.framework import DiagramBuilder
 
 from blf_drake.model import limits
 from blf_drake.model.arms import ArmSource, moving_bodies
+from blf_drake.model.model_file_elements import (
+    DriveElement,
+    drive_elements,
+    mimic_joints,
+    model_files,
+)
 from blf_drake.scenario.schema import ScenarioError
 from blf_drake.scenario.values import checked
 from blf_drake.systems.diagram import MakeArmPlant
@@ -79,7 +89,62 @@ def make_plant(source: ArmSource) -> MultibodyPlant:
                 "kg·m² but gear ratio 0, so no reflected inertia (a drive written "
                 "wrong? Drake reads rotor_inertia · gear_ratio²)"
             )
+    files = checked(model_files, source)
+    _check_constraints(plant, files, field)
+    for file in files:
+        for element in drive_elements(file):
+            _check_drive_read(plant, element, field)
     return plant
+
+
+#: Where Drake reads a drive element, per file format.
+_DRIVE_PLACES = {
+    ".sdf": "as a child of the <joint> with the value as its text, e.g. "
+    "<joint ...><drake:{q}>VALUE</drake:{q}></joint>",
+    ".urdf": "inside the joint's <transmission><actuator>, e.g. "
+    '<actuator name="..."><drake:{q} value="VALUE"/></actuator>',
+}
+
+
+def _check_drive_read(plant: MultibodyPlant, element: DriveElement, field: str) -> None:
+    """Refuses a drive element whose value the plant does not hold."""
+    default = {"rotor_inertia": 0.0, "gear_ratio": 1.0}[element.quantity]
+    if element.value is None or element.value == default:
+        return  # Not a number: Drake's parser refuses it; the default: no effect.
+    actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices()]
+    held = [
+        getattr(actuator, f"default_{element.quantity}")()
+        for actuator in actuators
+        if actuator.joint().name() == element.joint
+    ]
+    if any(abs(value - element.value) <= 1e-12 * abs(element.value) for value in held):
+        return
+    suffix = Path(element.file).suffix.lower()
+    place = _DRIVE_PLACES.get(suffix, _DRIVE_PLACES[".sdf"]).format(q=element.quantity)
+    joint = f"joint '{element.joint}'" if element.joint else "no joint"
+    raise ScenarioError(
+        f"{field}: {element.describe()} of {joint} = {element.value:g} was "
+        f"dropped by Drake's parser without a word (the arm would run with "
+        f"{element.quantity} {held[0] if held else default:g}): Drake reads it "
+        f"only {place}"
+    )
+
+
+def _check_constraints(plant: MultibodyPlant, files: list[Path], field: str) -> None:
+    """Refuses a model with constraints (a URDF/SDF <mimic> joint)."""
+    if plant.num_constraints() == 0:
+        return
+    mimics = [m for file in files for m in mimic_joints(file)]
+    named = "; ".join(
+        f"joint '{m.joint}' mimics '{m.of}' ({Path(m.file).name}:{m.line})"
+        for m in mimics
+    )
+    raise ScenarioError(
+        f"{field}: {named or f'{plant.num_constraints()} constraints in the model'}: "
+        "a coupled joint is a constraint, which a continuous-time plant cannot "
+        "simulate and the controller does not model; remove the <mimic> and "
+        "drive the joint with its own actuator"
+    )
 
 
 def check_mass_matrix(plant: MultibodyPlant, q0: np.ndarray, source: ArmSource) -> None:

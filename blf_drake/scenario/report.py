@@ -6,6 +6,7 @@ from blf_drake.analysis.metrics import (
     design_report,
     theorem_check,
 )
+from blf_drake.formatting import seconds
 from blf_drake.law.barriers import BARRIER_CAP_MARGIN
 from blf_drake.model import limits
 from blf_drake.scenario.build import build_loop
@@ -188,7 +189,7 @@ def _report_gain_design(prepared: PreparedScenario, result: SimulationResult) ->
             f"(1 − {BARRIER_CAP_MARGIN:g}) Δ at {check['barrier_domain_samples']} "
             f"samples (of the {len(result.t)} logged and the integrator's steps "
             f"between them; first at t = "
-            f"{check['barrier_domain_first_time']:.6g} s): the gain was held there"
+            f"{seconds(check['barrier_domain_first_time'])} s): the gain was held there"
         )
     report["message"] = "; ".join(m for m in (report["message"], *notes) if m)
     return report

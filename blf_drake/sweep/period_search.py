@@ -58,7 +58,8 @@ def bracket_threshold(
     """(T_lo, T_hi): ``holds(T_lo)``, not ``holds(T_hi)``, T_hi ≤ T_lo (1 + rel_tol).
 
     Scans T = start, 2 start, … (at most ``limit``) to the first failure,
-    then bisects the bracket geometrically. T_lo is None if ``holds(start)``
+    then bisects the bracket geometrically (ending early where it stops
+    narrowing: no double between its ends). T_lo is None if ``holds(start)``
     fails; T_hi is None if it holds up to ``limit``.
     """
     if not (0 < start <= limit) or not rel_tol > 0:
@@ -80,6 +81,8 @@ def bracket_threshold(
         return None, hi
     while hi > lo * (1.0 + rel_tol):
         mid = float(np.sqrt(lo * hi))
+        if not lo < mid < hi:  # two adjacent doubles: the bracket cannot narrow
+            break
         if holds(mid):
             lo = mid
         else:

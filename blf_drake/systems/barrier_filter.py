@@ -19,6 +19,7 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
+from blf_drake.formatting import seconds
 from blf_drake.law.control_law import check_vector, tracking_error
 from blf_drake.model.dynamics import inverse_dynamics, mass_matrix
 
@@ -170,7 +171,7 @@ class ControlBarrierFilter(LeafSystem):
         result = self._solver.Solve(self._prog, np.clip(a_nom, lower, upper))
         if not result.is_success():
             raise RuntimeError(
-                f"cbf_qp: the QP failed at t = {context.get_time():.6g} s "
+                f"cbf_qp: the QP failed at t = {seconds(context.get_time())} s "
                 f"({result.get_solution_result()})"
             )
         a = result.GetSolution(self._a)

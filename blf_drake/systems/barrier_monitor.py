@@ -4,6 +4,7 @@ the step budget, a progress line on a terminal, and |e_i| < Δ_i (see
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import sys
 import time
@@ -12,6 +13,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
+from blf_drake.formatting import seconds
 from blf_drake.law.barriers import BARRIER_CAP_MARGIN
 from blf_drake.systems.diagram import ClosedLoop
 from blf_drake.systems.faults import FaultyController
@@ -20,6 +22,17 @@ from blf_drake.systems.faults import FaultyController
 #: then at most once every PROGRESS_EVERY_S.
 PROGRESS_AFTER_S = 3.0
 PROGRESS_EVERY_S = 1.0
+
+#: A collapsed step: the monitor takes the mean step of every window of
+#: COLLAPSE_WINDOW steps; when at that mean step the run would need more than
+#: COLLAPSE_FACTOR × its step budget, in COLLAPSE_WINDOWS windows in a row,
+#: the run stops at once (status failed, saying so) instead of spending the
+#: budget: it could finish only if its step grew by more than the factor and
+#: stayed there. A transient of small steps (near the barrier, where the
+#: error control shrinks the step) is shorter than the windows.
+COLLAPSE_WINDOW = 5_000
+COLLAPSE_WINDOWS = 4
+COLLAPSE_FACTOR = 10.0
 
 
 class Progress:
@@ -96,6 +109,8 @@ class BarrierMonitor:
         self._cap = (1.0 - BARRIER_CAP_MARGIN) * loop.Delta
         self.crossing_message: str | None = None
         self.budget_message: str | None = None
+        self._window_start = (0, 0.0)
+        self._collapsed_windows = 0
 
     def __call__(self, root_context) -> EventStatus:
         t = root_context.get_time()
@@ -106,16 +121,47 @@ class BarrierMonitor:
         if status is not None:
             return status
         last_step, self._last_time = t - self._last_time, t
-        if steps < self._max_steps:
+        collapse = self._collapse(root_context, t, steps)
+        if steps < self._max_steps and collapse is None:
             return EventStatus.Succeeded()
         of = "" if self._duration is None else f" of {self._duration:g} s"
-        self.budget_message = (
-            f"stopped at t = {t:.6g} s{of}: the step budget "
+        self.budget_message = collapse or (
+            f"stopped at t = {seconds(t)} s{of}: the step budget "
             f"simulator.max_steps = {self._max_steps} is spent (last step "
             f"{last_step:.3g} s)"
         )
         # Named after the diagram: a Python system here crashes pydrake.
         return EventStatus.ReachedTermination(self._loop.diagram, self.budget_message)
+
+    def _collapse(self, root_context, t: float, steps: int) -> str | None:
+        """The message of a run whose step has collapsed (see
+        :data:`COLLAPSE_WINDOW`), or None."""
+        start_steps, start_time = self._window_start
+        if self._duration is None or steps - start_steps < COLLAPSE_WINDOW:
+            return None
+        self._window_start = (steps, t)
+        mean_step = (t - start_time) / (steps - start_steps)
+        remaining = max(self._duration - t, 0.0)
+        needed = steps + (remaining / mean_step if mean_step > 0 else math.inf)
+        if needed <= COLLAPSE_FACTOR * self._max_steps:
+            self._collapsed_windows = 0
+            return None
+        self._collapsed_windows += 1
+        if self._collapsed_windows < COLLAPSE_WINDOWS:
+            return None
+        plant = self._loop.plant
+        v = plant.GetVelocities(plant.GetMyContextFromRoot(root_context))
+        ratio = np.abs(self._loop.tracking_error(root_context)) / self._loop.Delta
+        return (
+            f"stopped at t = {seconds(t)} s of {self._duration:g} s: the step size "
+            f"collapsed to {mean_step:.3g} s (the mean of the last "
+            f"{COLLAPSE_WINDOW} steps, short in {COLLAPSE_WINDOWS} such windows in "
+            f"a row), at which the run would need about {needed:.3g} steps, more "
+            f"than {COLLAPSE_FACTOR:g} x "
+            f"simulator.max_steps = {self._max_steps}; the state ran away "
+            f"(|v| up to {np.max(np.abs(v)):.4g}, |e|/Δ up to {np.max(ratio):.4g}): "
+            "an initial velocity, a gain or a model far from the scenario's scale?"
+        )
 
     def _check_barrier(self, root_context, t: float) -> EventStatus | None:
         # e = qd − q straight from the source and the plant: reading the
@@ -141,11 +187,9 @@ class BarrierMonitor:
         i = int(np.nanargmax(ratio)) if np.any(np.isfinite(ratio)) else 0
         self.crossing = {"time": t, "abs_e_over_delta": ratio.tolist()}
         self.crossing_message = (
-            f"joint {i + 1} reached the barrier at t = {t:.6g} s: "
+            f"joint {i + 1} reached the barrier at t = {seconds(t)} s: "
             f"|e| = {abs(e[i]):.6g} >= Delta = {Delta[i]:.6g}"
         )
         # Failed() must name a C++ system (the diagram): naming a Python
         # LeafSystem here crashes the process in pydrake 1.51.
         return EventStatus.Failed(self._loop.diagram, self.crossing_message)
-
-

@@ -42,6 +42,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Context, Diagram, System
 
+from blf_drake.formatting import seconds
 from blf_drake.law.barriers import BARRIER_CAP_MARGIN
 from blf_drake.systems.barrier_monitor import BarrierMonitor, Progress, terminal
 from blf_drake.systems.diagram import ClosedLoop
@@ -224,9 +225,8 @@ class LoopSimulator:
             status, message = "failed", monitor.budget_message
         if status == "ok" and monitor.first_violation_time is not None:
             status = "constraint_violated"
-            message = (
-                f"|e| left the bound first at t = {monitor.first_violation_time:.6g} s"
-            )
+            first = seconds(monitor.first_violation_time)
+            message = f"|e| left the bound first at t = {first} s"
         logs = {name: sink.FindLog(self._root) for name, sink in loop.loggers.items()}
         return SimulationResult(
             design=loop.name,
@@ -298,7 +298,8 @@ def _failure_message(loop: ClosedLoop, root_context, error: Exception) -> str:
     i = int(np.nanargmax(ratio)) if np.any(np.isfinite(ratio)) else 0
     reason = str(error).strip().splitlines()[0] if str(error).strip() else repr(error)
     return (
-        f"stopped at t = {root_context.get_time():.6g} s with |e_{i + 1}|/Delta_{i + 1}"
+        f"stopped at t = {seconds(root_context.get_time())} s with "
+        f"|e_{i + 1}|/Delta_{i + 1}"
         f" = {ratio[i]:.6g}: {reason}"
     )
 
