@@ -72,3 +72,20 @@ def test_ctrl_c_from_the_terminal_is_one_line_and_130(argv):
     assert process.returncode == 130, err
     assert err.strip().splitlines()[-1].startswith("python -m blf_drake: interrupted")
     assert "Traceback" not in err
+
+
+def test_a_reader_that_goes_away_is_status_141_without_a_traceback():
+    """`run ... | head -1`: it printed 'error: [Errno 32] Broken pipe' and
+    exited 2 (bad input), as if the scenario were wrong."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "blf_drake", "run", "paper", "--duration", "2"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    process.stdout.readline()  # the first line, then the pipe is closed
+    process.stdout.close()
+    with process.stderr:
+        err = process.stderr.read()
+    assert process.wait(timeout=300) == 141, err
+    assert "Errno 32" not in err and "Traceback" not in err

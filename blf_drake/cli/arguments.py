@@ -20,6 +20,8 @@ from blf_drake.scenario import shipped_scenarios
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_WRITE_FAILED = 0, 1, 2, 3
 EXIT_INTERRUPTED = 130
+#: stdout's reader went away (``| head``): what a process SIGPIPE stops has.
+EXIT_BROKEN_PIPE = 141
 
 
 PROG = "python -m blf_drake"
@@ -42,6 +44,8 @@ exit status:
   130  interrupted (Ctrl-C): one line on stderr; a sweep keeps every
      finished run on disk, the hardware loop its log, run --json the designs
      already finished (marked "partial": true)
+  141  the reader of stdout went away (piped into head): nothing on stderr,
+     the outputs written so far kept
 
 statuses of a run: ok; constraint_violated (a design without a barrier left
 |e_i| < Δ_i and ran on); barrier_crossed (a barrier design reached Δ_i and

@@ -17,11 +17,13 @@ option and the path).
 
 from __future__ import annotations
 
+import os
 import sys
 
 from blf_drake.atomic_files import WriteError
 from blf_drake.cli.arguments import (
     EXIT_BAD_INPUT,
+    EXIT_BROKEN_PIPE,
     EXIT_INTERRUPTED,
     EXIT_STATUS,
     EXIT_WRITE_FAILED,
@@ -90,6 +92,17 @@ def main(argv=None) -> int:
             file=sys.stderr,
         )
         return EXIT_WRITE_FAILED
+    except BrokenPipeError:  # stdout's reader left (`| head`): no complaint
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
     except OSError as error:  # not an output's write (those are WriteError)
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+
+
+def _silence_stdout() -> None:
+    """stdout onto /dev/null, so that Python's flush at exit finds no broken
+    pipe to complain about (the recipe of Python's signal documentation)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
