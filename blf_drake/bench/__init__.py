@@ -6,9 +6,15 @@ loop.
   InverseDynamicsController, the Python floor);
 - :mod:`.costs`: one regressor sample, one Yd lookup, one table build, one
   controller evaluation;
+- :mod:`.rounds`: how every comparison is timed (interleaved rounds, the
+  median of the rounds' ratios, wall and CPU time); :mod:`.loop_ratios`:
+  the closed-loop row from its rounds;
 - :mod:`.analysis`: a run's analysis against the state-only run;
+- :mod:`.sweep_overhead`: one sweep run's wall time, part by part;
 - :mod:`.sweep_scaling`: sweep runs per second against worker processes;
-- :mod:`.report`: the JSON report as text.
+- :mod:`.targets`: the targets, from the medians;
+- :mod:`.report`: the JSON report as text;
+- :mod:`.stability`: whether several reports' headlines agree.
 
 Uses: :mod:`blf_drake.sweep`, :mod:`blf_drake.scenario` and everything below.
 """

@@ -15,6 +15,7 @@ one table build and one controller evaluation cost.
 
 from __future__ import annotations
 
+import math
 import statistics
 import time
 from collections.abc import Callable
@@ -33,6 +34,7 @@ from pydrake.multibody.tree import (
 from pydrake.systems.framework import DiagramBuilder
 
 from blf_drake.bench.loops import DESIGN
+from blf_drake.bench.rounds import interleave, median_of, ratio_keys, ratio_summary
 from blf_drake.law.barriers import make_gain_design
 from blf_drake.law.control_law import ControlGains
 from blf_drake.model.desired_regressor import (
@@ -64,9 +66,11 @@ def bench_regressor(
     scenarios: dict[str, PreparedScenario],
     tables: dict[str, DesiredRegressorTable],
     samples: int,
-    repetitions: int,
+    rounds: int,
 ) -> list[dict]:
-    """µs per sample of each variant of Y (and of one table lookup) per arm."""
+    """µs per sample of each variant of Y (and of one table lookup) per arm,
+    the variants in interleaved rounds (:mod:`blf_drake.bench.rounds`): each
+    ratio to one inverse dynamics is the median of the rounds' ratios."""
     rows = []
     rng = np.random.default_rng(0)
     for arm, prepared in scenarios.items():
@@ -100,22 +104,27 @@ def bench_regressor(
             paper = TwoLinkPaperRegressor(plant)
             variants["paper_closed_form"] = partial(_per_call_us, paper.calc, states)
             num_parameters["paper_closed_form"] = paper.num_parameters
-        measured = {name: [] for name in variants}
-        for _ in range(repetitions):
-            for name, measure in variants.items():
-                measured[name].append(measure())
-        us = {name: statistics.median(values) for name, values in measured.items()}
-        for name, value in us.items():
+        cases = {name: _as_case(measure) for name, measure in variants.items()}
+        entries = interleave(cases, rounds)
+        for name in variants:
+            ratios = ratio_summary(entries, name, "inverse_dynamics")
             rows.append(
                 {
                     "arm": arm,
                     "variant": name,
-                    "us_per_sample": value,
-                    "ratio_to_inverse_dynamics": value / us["inverse_dynamics"],
+                    "us_per_sample": median_of(entries, name),
+                    **ratio_keys("ratio_to_inverse_dynamics", ratios, "ratio"),
+                    "repetitions": len(entries),
                     "p": num_parameters.get(name, base.num_parameters),
                 }
             )
     return rows
+
+
+def _as_case(measure: Callable[[], float]) -> Callable[[], dict]:
+    """A per-sample cost in µs as a round's case (``wall_s`` holds the µs:
+    the ratios of a round are of the same samples, timed in turn)."""
+    return lambda: {"wall_s": measure(), "cpu_s": math.nan}
 
 
 def _inverse_dynamics(plant: MultibodyPlant) -> Callable:

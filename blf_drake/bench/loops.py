@@ -10,16 +10,22 @@ Python floor: :class:`PythonFloorController`, the cheapest controller
 written in Python with the same ports (it reads its three inputs, so the
 trajectory source runs as in (a) and (b), and writes a constant τ), under
 each of :data:`INTEGRATORS`. One row per arm and integrator compares their
-wall times, integrator steps and derivative evaluations, and says whether
-run (a) is a valid timing: a run that ended past the barrier (or not
-finite) timed a diverged simulation, not the controller.
+wall and CPU times, integrator steps and derivative evaluations, and says
+whether run (a) is a valid timing: a run that ended past the barrier (or
+not finite) timed a diverged simulation, not the controller.
+
+The four cases run as (a), (b), (d), (c) in interleaved rounds
+(:mod:`blf_drake.bench.rounds`), after one untimed run of each; every
+ratio is the median of the rounds' ratios (:mod:`.loop_ratios`). Long
+cases are repeated as the short ones are (at least five rounds): one
+disturbed run of a long case decided its ratio before.
 """
 
 from __future__ import annotations
 
+import functools
 import math
-import statistics
-import time
+from collections.abc import Callable
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -28,6 +34,8 @@ from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
+from blf_drake.bench.loop_ratios import compare_rounds
+from blf_drake.bench.rounds import Stopwatch, interleave
 from blf_drake.model.arms import ArmSource, add_arm
 from blf_drake.model.desired_regressor import DesiredRegressorTable
 from blf_drake.model.dynamics import inverse_dynamics
@@ -45,8 +53,6 @@ INTEGRATORS = {
 DESIGN = "tan"
 #: Drake's inverse-dynamics controller gains (ki = 0).
 IDC_KP, IDC_KD = 100.0, 20.0
-#: A run of (a) longer than this (s) is not repeated: its noise is small.
-LONG_RUN_S = 10.0
 
 
 def make_drake_idc_loop(
@@ -171,18 +177,19 @@ def simulate_once(
     duration: float,
     integrator: IntegratorSettings,
 ) -> tuple[dict, Simulator]:
-    """Wall time of Initialize + AdvanceTo, steps and derivative evaluations."""
+    """Wall and CPU time of Initialize + AdvanceTo (``wall_s``, ``cpu_s``),
+    steps and derivative evaluations."""
     simulator = Simulator(diagram)
     ApplySimulatorConfig(integrator.to_simulator_config(), simulator)
     plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
     plant.SetPositions(plant_context, q0)
     plant.SetVelocities(plant_context, v0)
-    start = time.perf_counter()
-    simulator.Initialize()
-    simulator.AdvanceTo(duration)
-    wall = time.perf_counter() - start
+    with Stopwatch() as clock:
+        simulator.Initialize()
+        simulator.AdvanceTo(duration)
     stats = {
-        "wall_s": wall,
+        "wall_s": clock.wall_s,
+        "cpu_s": clock.cpu_s,
         "steps": simulator.get_num_steps_taken(),
         "derivative_evaluations": (
             simulator.get_integrator().get_num_derivative_evaluations()
@@ -224,9 +231,14 @@ def bench_closed_loop(
     scenarios: dict[str, PreparedScenario],
     tables: dict[str, DesiredRegressorTable],
     duration: float,
-    repetitions: int,
+    rounds: int | Callable[[float], int],
 ) -> list[dict]:
-    """One row per arm and integrator: (a), (b), (c), (d) side by side."""
+    """One row per arm and integrator: (a), (b), (d), (c) side by side.
+
+    The four cases run in interleaved rounds (:mod:`blf_drake.bench.rounds`:
+    a warm-up run of each, then ``rounds`` rounds, a count or a function of
+    the warm-up's seconds); each ratio is the median of the rounds' ratios.
+    """
     rows = []
     for arm, prepared in scenarios.items():
         source = prepared.scenario.arm_source()
@@ -236,33 +248,33 @@ def bench_closed_loop(
         cases = {
             "this": (loop.diagram, loop.plant),
             "drake_idc": make_drake_idc_loop(source, prepared.trajectory),
-            "plant_only": make_plant_only(source),
             "python_floor": make_python_floor_loop(
                 source, prepared.trajectory, prepared.q0
             ),
+            "plant_only": make_plant_only(source),
         }
         for integrator_name, integrator in INTEGRATORS.items():
-            runs = {case: [] for case in cases}
-            # Cases alternate within each repetition: machine load drifts and
-            # should weigh on all of them alike.
-            for _ in range(repetitions):
-                if runs["this"] and runs["this"][0]["wall_s"] > LONG_RUN_S:
-                    break
-                for case, (diagram, plant) in cases.items():
-                    stats, simulator = simulate_once(
-                        diagram, plant, prepared.q0, prepared.v0, duration, integrator
-                    )
-                    runs[case].append(stats)
-                    if case == "this":
-                        error_ratio = error_over_delta(loop, simulator)
+            timed = {
+                name: functools.partial(
+                    _timed_case,
+                    *built,
+                    prepared,
+                    duration,
+                    integrator,
+                    loop if name == "this" else None,
+                )
+                for name, built in cases.items()
+            }
+            entries = interleave(timed, rounds)
+            error_ratio = entries[-1]["results"]["this"]["error_over_delta"]
             row = {
                 "arm": arm,
                 "integrator": integrator_name,
                 "scenario": prepared.scenario.name,
                 "duration_s": duration,
-                "repetitions": len(runs["this"]),
+                "repetitions": len(entries),
             }
-            row.update(_compare(runs, duration))
+            row.update(compare_rounds(entries, duration))
             valid, reason = timing_validity(error_ratio)
             row.update(
                 final_error_over_delta=error_ratio, valid=valid, invalid_reason=reason
@@ -271,41 +283,19 @@ def bench_closed_loop(
     return rows
 
 
-def _compare(runs: dict[str, list[dict]], duration: float) -> dict:
-    """Wall times (median), steps and evaluations (last run), and ratios."""
-    wall = {c: statistics.median(s["wall_s"] for s in runs[c]) for c in runs}
-    row = {
-        "wall_s_this": wall["this"],
-        "wall_s_drake_idc": wall["drake_idc"],
-        "wall_s_plant_only": wall["plant_only"],
-        "wall_s_python_floor": wall["python_floor"],
-        "ratio_to_drake_idc": wall["this"] / wall["drake_idc"],
-        "ratio_to_plant_only": wall["this"] / wall["plant_only"],
-        "ratio_to_python_floor": wall["this"] / wall["python_floor"],
-        "python_floor_ratio_to_drake_idc": wall["python_floor"] / wall["drake_idc"],
-        "realtime_factor": duration / wall["this"],
-        "realtime_factor_drake_idc": duration / wall["drake_idc"],
-    }
-    for case in runs:
-        row[f"steps_{case}"] = runs[case][-1]["steps"]
-        evaluations = runs[case][-1]["derivative_evaluations"]
-        row[f"derivative_evaluations_{case}"] = evaluations
-        row[f"us_per_derivative_{case}"] = wall[case] / evaluations * 1e6
-    # How stiff the closed loop is against Drake's loop on the same path.
-    row["steps_ratio_to_drake_idc"] = row["steps_this"] / row["steps_drake_idc"]
-    # (a)/(b) = (evaluations a / evaluations b) × (cost a / cost b).
-    row["evaluations_ratio_to_drake_idc"] = (
-        row["derivative_evaluations_this"] / row["derivative_evaluations_drake_idc"]
+def _timed_case(
+    diagram: Diagram,
+    plant: MultibodyPlant,
+    prepared: PreparedScenario,
+    duration: float,
+    integrator: IntegratorSettings,
+    loop: ClosedLoop | None,
+) -> dict:
+    """One timed run of a case (:func:`simulate_once`); with ``loop`` (case
+    (a)) its ``error_over_delta`` at the end too."""
+    stats, simulator = simulate_once(
+        diagram, plant, prepared.q0, prepared.v0, duration, integrator
     )
-    row["cost_per_evaluation_ratio_to_drake_idc"] = (
-        row["us_per_derivative_this"] / row["us_per_derivative_drake_idc"]
-    )
-    # The floor's steps may differ under error control (it does not track):
-    # per evaluation is the comparison that holds whatever the steps.
-    row["cost_per_evaluation_ratio_to_python_floor"] = (
-        row["us_per_derivative_this"] / row["us_per_derivative_python_floor"]
-    )
-    row["us_per_derivative_above_python_floor"] = (
-        row["us_per_derivative_this"] - row["us_per_derivative_python_floor"]
-    )
-    return row
+    if loop is not None:
+        stats["error_over_delta"] = error_over_delta(loop, simulator)
+    return stats

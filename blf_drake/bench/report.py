@@ -9,6 +9,8 @@ def _cell(row: dict, key: str, fmt: str) -> str:
     value = row[key]
     if isinstance(value, bool):
         return "yes" if value else "NO"
+    if isinstance(value, list | tuple):  # a spread: [min, max]
+        return "–".join(format(v, fmt) for v in value)
     return format(value, fmt)
 
 
@@ -38,6 +40,10 @@ def _format(
     return "\n".join(lines)
 
 
+#: A row whose runs had less CPU than this share of their wall time ran
+#: on a busy machine (alone on a core: about 1).
+BUSY_CPU_SHARE = 0.9
+
 CLOSED_LOOP_COLUMNS = [
     ("arm", "arm", "s"),
     ("integrator", "integrator", "s"),
@@ -46,6 +52,10 @@ CLOSED_LOOP_COLUMNS = [
     ("wall_s_drake_idc", "(b) s", ".3f"),
     ("wall_s_plant_only", "(c) s", ".3f"),
     ("ratio_to_drake_idc", "(a)/(b)", ".2f"),
+    ("ratio_spread", "spread", ".2f"),
+    ("cpu_ratio_to_drake_idc", "cpu a/b", ".2f"),
+    ("repetitions", "rounds", "d"),
+    ("cpu_share", "cpu/wall", ".2f"),
     ("ratio_to_plant_only", "(a)/(c)", ".2f"),
     ("ratio_to_python_floor", "(a)/(d)", ".2f"),
     ("python_floor_ratio_to_drake_idc", "(d)/(b)", ".2f"),
@@ -68,6 +78,8 @@ CLOSED_LOOP_TIMINGS = frozenset(
     {
         "wall_s_this",
         "ratio_to_drake_idc",
+        "ratio_spread",
+        "cpu_ratio_to_drake_idc",
         "ratio_to_plant_only",
         "ratio_to_python_floor",
         "us_per_derivative_this",
@@ -78,7 +90,22 @@ CLOSED_LOOP_TIMINGS = frozenset(
 
 
 def _closed_loop_notes(rows: list[dict]) -> list[str]:
-    notes = ["(a)/(b) = derivs a/b × µs a/b."]
+    notes = [
+        "Times: medians over the rounds; (a)/(b) and every ratio: the median "
+        "of the rounds' ratios, spread [min–max]; cpu a/b: the same of CPU "
+        "times; cpu/wall: CPU over wall time (1 alone on a core).",
+        "(a)/(b) = derivs a/b × µs a/b.",
+    ]
+    busy = [
+        f"{row['arm']} {row['integrator']}"
+        for row in rows
+        if row["cpu_share"] < BUSY_CPU_SHARE
+    ]
+    if busy:
+        notes.append(
+            f"cpu/wall < {BUSY_CPU_SHARE:g} (the machine took the core away; "
+            f"the wall ratios are noisier than cpu a/b): {', '.join(busy)}."
+        )
     notes += [
         f"{row['arm']}, {row['integrator']}: not a valid timing, run (a) "
         f"{row['invalid_reason']}."
@@ -98,14 +125,27 @@ _TARGET_TEXT = {
         "run with its analysis {value:.2f} x state only (≤ {limit:g})"
     ),
     "sweep_speedup": "sweep {value:.2f} x the runs per second of 1 (≥ {limit:g})",
+    "sweep_overhead": (
+        "a sweep run's overhead {value:.1%} of its wall time (≤ {limit:.0%})"
+    ),
+    "hardware_latency_p99": "latency p99 {value:.3g} s (≤ {limit:g})",
+    "hardware_missed_fraction": "missed {value:.3%} of the ticks (≤ {limit:.1%})",
 }
 
 
 def _target_lines(targets: list[dict]) -> list[str]:
     lines = []
     for t in targets:
-        what = _TARGET_TEXT[t["target"]].format(value=t["value"], limit=t["limit"])
+        text = _TARGET_TEXT.get(t["target"], t["target"] + " {value} (limit {limit})")
+        if t["value"] is None:  # e.g. a hardware run without a tick
+            what = f"{t['target']}: not measured"
+        else:
+            what = text.format(value=t["value"], limit=t["limit"])
         state = "reached" if t["reached"] else "NOT reached"
+        spread = t.get("spread")
+        if spread is not None:
+            every = "in every round" if t["reached_in_every_round"] else "not in all"
+            state += f" (rounds {spread[0]:.3g}–{spread[1]:.3g}: {every})"
         where = ", ".join(x for x in (t["arm"], t["integrator"]) if x)
         lines.append(f"  {where}: {what}: {state}")
     return lines
@@ -159,17 +199,23 @@ def format_report(report: dict) -> str:
                 ("wall_s_lyapunov_batched", "e,r,Ke,V,V̇", ".3f"),
                 ("wall_s_report", "report", ".3f"),
                 ("ratio_to_state_only", "ratio", ".2f"),
+                ("ratio_spread", "spread", ".2f"),
+                ("cpu_ratio_to_state_only", "cpu ratio", ".2f"),
+                ("repetitions", "rounds", "d"),
                 ("ports_ratio_to_state_only", "ports logged", ".2f"),
             ],
         ),
     ]
+    if report.get("sweep_overhead"):
+        parts += ["", *_overhead_lines(report["sweep_overhead"])]
     if report.get("sweep_scaling"):
         first = report["sweep_scaling"][0]
         parts += [
             "",
             f"sweep (python -m blf_drake sweep {first['scenario']} --runs "
             f"{first['runs']} --designs {' '.join(first['designs'])} --duration "
-            f"{first['duration_s']:g}; wall s, start-up included)",
+            f"{first['duration_s']:g}; wall s, start-up included; medians of "
+            f"{first['repetitions']} interleaved rounds)",
             _format(
                 report["sweep_scaling"],
                 [
@@ -178,6 +224,8 @@ def format_report(report: dict) -> str:
                     ("wall_s", "wall s", ".2f"),
                     ("runs_per_second", "runs/s", ".3f"),
                     ("speedup", "speedup", ".2f"),
+                    ("speedup_spread", "spread", ".2f"),
+                    ("repetitions", "rounds", "d"),
                     ("same_records", "same records", "s"),
                 ],
             ),
@@ -207,6 +255,42 @@ def format_report(report: dict) -> str:
     if "scaling" in report:
         parts += ["", *_scaling_lines(report["scaling"])]
     return "\n".join(parts)
+
+
+def _overhead_lines(rows: list[dict]) -> list[str]:
+    first = rows[0]
+    return [
+        f"one sweep run ({first['scenario']} {first['design']}, "
+        f"{first['duration_s']:g} s; wall s, medians of {first['runs']} runs "
+        "after a warm-up; overhead: all but the simulation)",
+        _format(
+            rows,
+            [
+                ("wall_s_prepare", "prepare", ".3f"),
+                ("wall_s_build_loop", "loop", ".3f"),
+                ("wall_s_simulator", "simulator", ".3f"),
+                ("wall_s_simulate", "simulate", ".3f"),
+                ("wall_s_analysis", "analysis", ".3f"),
+                ("wall_s_premises", "premises", ".3f"),
+                ("wall_s_write", "write", ".4f"),
+                ("wall_s_transfer", "transfer", ".4f"),
+                ("wall_s_run", "run", ".3f"),
+                ("overhead_fraction", "overhead", ".3f"),
+                ("overhead_fraction_spread", "spread", ".3f"),
+                ("wall_s_prepare_once", "prepare once", ".3f"),
+            ],
+        ),
+        f"1,000 runs on 2 workers: {_projection(first)}",
+    ]
+
+
+def _projection(row: dict) -> str:
+    ideal = row["projected_s_1000_runs_2_workers"] / 60
+    text = f"{ideal:.1f} min at twice one worker's rate"
+    measured = row.get("projected_s_1000_runs_2_workers_measured")
+    if measured is not None:
+        text += f", {measured / 60:.1f} min at the speedup measured"
+    return text + " (projected from one run's time)"
 
 
 def _scaling_lines(rows: list[dict]) -> list[str]:

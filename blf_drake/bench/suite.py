@@ -2,8 +2,31 @@
 
 Everything runs in one process and is reported side by side, as ratios:
 absolute times on a shared machine mean little, ratios measured in the same
-rounds do. Each case is repeated (median); ``--quick`` makes one repetition
-of a short horizon (for the test suite).
+rounds do. Every comparison runs in interleaved rounds
+(:mod:`blf_drake.bench.rounds`): one untimed warm-up run of each
+contestant, then at least :data:`~blf_drake.bench.rounds.MIN_ROUNDS`
+rounds (more for short cases, up to about
+:data:`~blf_drake.bench.rounds.ROUND_BUDGET_S` s of them), each running
+every contestant once in turn (the order alternating), the garbage
+collector treated alike for all; each ratio is computed within its round
+and the reported ratio is the median of the rounds' ratios, with its
+spread ([min, max], the interquartile range, every round's ratio: keys
+``ratio_spread``, ``ratio_iqr``, ``ratio_rounds`` for a row's headline
+ratio). ``--quick`` makes two rounds of a short horizon (for the test
+suite).
+
+Wall and CPU time. Every case's wall time (``time.perf_counter``) and CPU
+time (``time.process_time``) of the same span are kept per round, and
+each headline ratio has its CPU-time twin (``cpu_ratio_to_...``). The
+headlines and the targets use wall time: it is what a user waits for and
+what the targets were set in, it counts all the run costs (a page fault's
+wait included), and interleaved rounds with a median already keep a
+disturbed round from deciding a ratio; alone on the machine (what a
+measurement to quote needs) the two agree. A shared machine steals wall
+time, not CPU time: ``cpu_share`` (CPU / wall, about 1 alone on a core)
+says how much was stolen; below 0.9 the machine was busy, the wall ratios
+are the noisier ones (the report says so) and the CPU ratios are the ones
+to read.
 
 The arms and their gains are the shipped scenarios' (:data:`BENCH_SCENARIOS`),
 read with :func:`~blf_drake.scenario.load_scenario`: the bench times the
@@ -27,11 +50,18 @@ loops the scenarios run.
 - ``analysis`` (:mod:`blf_drake.bench.analysis`): per arm, a run with every
   analysis output against the same simulation logging only the state and
   θ̂ (``ratio_to_state_only``).
-- ``targets``: the closed loops (a)/(b) ≤ :data:`RATIO_TARGET` on every arm
+- ``sweep_overhead`` (:mod:`blf_drake.bench.sweep_overhead`): one sweep
+  run of the paper scenario's tan design (:data:`SWEEP_SECONDS` s), its
+  wall time split into prepare, building the loop, simulate, analysis,
+  premises, record writing and transfer, over several runs; the target:
+  all but the simulation ≤ ``OVERHEAD_TARGET`` of the run.
+- ``targets``, from the medians, each with its spread and whether it held
+  in every round: the closed loops (a)/(b) ≤ :data:`RATIO_TARGET` on every arm
   and integrator; on the 7-dof arms steps ≤ :data:`STEPS_RATIO_TARGET` x
   Drake's under RK3 and inside the barrier under RK2 at 1 kHz; the online
-  regressor ≤ :data:`ONLINE_REGRESSOR_TARGET` inverse dynamics and the
-  analysis ≤ :data:`ANALYSIS_TARGET` x the state-only run.
+  regressor ≤ :data:`ONLINE_REGRESSOR_TARGET` inverse dynamics, the
+  analysis ≤ :data:`ANALYSIS_TARGET` x the state-only run, a sweep run's
+  overhead and (``--scaling``) the sweep's speedup.
 - ``hardware`` (``--hardware``, :mod:`blf_drake.bench.hardware_timing`):
   the status-driven loop against ``sim-robot --realtime`` in another
   process over udpm://, 10 s of each 7-dof arm: latency p50/p99/max and
@@ -40,9 +70,9 @@ loops the scenarios run.
 - ``sweep_scaling`` (``--scaling``, :mod:`blf_drake.bench.sweep_scaling`): Monte
   Carlo runs per second of ``sweep paper`` (tan, :data:`SWEEP_RUNS` runs of
   :data:`SWEEP_SECONDS` s) with 1 and 2 worker processes, start-up
-  included, the faster of two rounds each; the target: 2 workers ≥
-  :data:`SWEEP_SPEEDUP_TARGET` x the runs per second of 1 (empty without
-  ``--scaling``).
+  included, in :data:`SWEEP_ROUNDS` interleaved rounds; the target: 2
+  workers ≥ :data:`SWEEP_SPEEDUP_TARGET` x the runs per second of 1, the
+  median of the rounds' speedups (empty without ``--scaling``).
 
 The JSON keys listed in :data:`CONTRACT` are a contract; extra keys may be
 added.
@@ -81,15 +111,37 @@ from blf_drake.bench.loops import (
     timing_validity,
 )
 from blf_drake.bench.report import format_report
+from blf_drake.bench.rounds import MIN_ROUNDS, rounds_for
+from blf_drake.bench.sweep_overhead import (
+    OVERHEAD_TARGET,
+    bench_sweep_overhead,
+    project,
+)
 from blf_drake.bench.sweep_scaling import bench_sweep_scaling
+from blf_drake.bench.targets import (
+    ANALYSIS_TARGET,
+    ONLINE_REGRESSOR_TARGET,
+    RATIO_TARGET,
+    STEPS_RATIO_TARGET,
+    SWEEP_SPEEDUP_TARGET,
+    TARGET_ARMS,
+    check_targets,
+)
 from blf_drake.model.limits import check_trajectory_limits
 from blf_drake.scenario import PreparedScenario, load_scenario, prepare
 
 __all__ = [
+    "ANALYSIS_TARGET",
     "BENCH_SCENARIOS",
     "CONTRACT",
     "DESIGN",
     "INTEGRATORS",
+    "ONLINE_REGRESSOR_TARGET",
+    "OVERHEAD_TARGET",
+    "RATIO_TARGET",
+    "STEPS_RATIO_TARGET",
+    "SWEEP_SPEEDUP_TARGET",
+    "TARGET_ARMS",
     "PythonFloorController",
     "bench_scenarios",
     "check_targets",
@@ -126,6 +178,14 @@ CONTRACT = {
     "targets": ("target", "arm", "integrator", "value", "limit", "reached"),
     "analysis": ("arm", "ratio_to_state_only"),
     "sweep_scaling": ("workers", "runs", "runs_per_second"),
+    "sweep_overhead": (
+        "scenario",
+        "design",
+        "runs",
+        "wall_s_run",
+        "wall_s_simulate",
+        "overhead_fraction",
+    ),
 }
 #: Sections that may be empty (the rest always have rows): sweep_scaling
 #: without ``--scaling``.
@@ -138,21 +198,15 @@ BENCH_SCENARIOS = {
     "panda": "panda",
 }
 CLOSED_LOOP_SECONDS = 10.0
-#: Targets on the 7-dof arms: (a) takes at most this many times the steps
-#: of (b) under RK3, and stays inside the barrier under RK2 at 1 kHz.
-TARGET_ARMS = ("iiwa14", "panda")
-STEPS_RATIO_TARGET = 2.0
-#: (a)/(b) on every arm and integrator.
-RATIO_TARGET = 1.5
-#: The online regressor per sample against one inverse dynamics (7-dof arms).
-ONLINE_REGRESSOR_TARGET = 10.0
-#: A run with its analysis against the state-only run.
-ANALYSIS_TARGET = 1.25
-#: ``sweep --workers 2`` against ``--workers 1``, runs per second.
-SWEEP_SPEEDUP_TARGET = 1.7
 #: The sweep of ``sweep_scaling``: runs, and seconds simulated per run.
 SWEEP_RUNS = 20
 SWEEP_SECONDS = 5.0
+#: Rounds of the sweep comparison (each round is two whole sweeps).
+SWEEP_ROUNDS = MIN_ROUNDS
+#: Runs of the sweep-overhead row (after one warm-up run).
+OVERHEAD_RUNS = 8
+#: ``--quick``: rounds of every comparison, seconds simulated.
+QUICK_ROUNDS, QUICK_SECONDS = 2, 0.2
 
 
 def bench_scenarios(
@@ -173,112 +227,45 @@ def bench_scenarios(
     return scenarios
 
 
-def check_targets(
-    closed_loop: list[dict],
-    regressor: list[dict] | None = None,
-    analysis_rows: list[dict] | None = None,
-    sweep_rows: list[dict] | None = None,
-) -> list[dict]:
-    """The targets, each with its measured value.
-
-    Every closed loop: (a)/(b) ≤ :data:`RATIO_TARGET` (and a valid run). On
-    the 7-dof arms, under RK3: steps a/b ≤ :data:`STEPS_RATIO_TARGET` (and a
-    valid run); under RK2 at 1 kHz: "stable", the run ends inside the
-    barrier; the ``online`` regressor ≤ :data:`ONLINE_REGRESSOR_TARGET`
-    inverse dynamics. Every arm's analysis: ≤ :data:`ANALYSIS_TARGET`.
-    A sweep on more workers: ≥ :data:`SWEEP_SPEEDUP_TARGET` x the runs per
-    second of one (and the same records, none failed).
-    """
-
-    def target(name, row, integrator, value, limit, reached):
-        return {
-            "target": name,
-            "arm": row["arm"],
-            "integrator": integrator,
-            "value": value,
-            "limit": limit,
-            "reached": bool(reached),
-        }
-
-    targets = []
-    for row in closed_loop:
-        if row["arm"] not in TARGET_ARMS:
-            continue
-        rk3 = row["integrator"] == "rk3_error_control_1e-6"
-        value = row["steps_ratio_to_drake_idc" if rk3 else "final_error_over_delta"]
-        limit = STEPS_RATIO_TARGET if rk3 else 1.0
-        targets.append(
-            target(
-                "steps_ratio_to_drake_idc" if rk3 else "stable",
-                row,
-                row["integrator"],
-                value,
-                limit,
-                row["valid"] and (value <= limit or not rk3),
-            )
-        )
-    for row in closed_loop:
-        value = row["ratio_to_drake_idc"]
-        targets.append(
-            target(
-                "ratio_to_drake_idc",
-                row,
-                row["integrator"],
-                value,
-                RATIO_TARGET,
-                row["valid"] and value <= RATIO_TARGET,
-            )
-        )
-    for row in regressor or ():
-        if row["arm"] in TARGET_ARMS and row["variant"] == "online":
-            value = row["ratio_to_inverse_dynamics"]
-            limit = ONLINE_REGRESSOR_TARGET
-            targets.append(
-                target("online_regressor", row, "", value, limit, value <= limit)
-            )
-    for row in analysis_rows or ():
-        value, limit = row["ratio_to_state_only"], ANALYSIS_TARGET
-        targets.append(
-            target(
-                "analysis_ratio_to_state_only", row, "", value, limit, value <= limit
-            )
-        )
-    for row in (sweep_rows or ())[1:]:
-        value, limit = row["speedup"], SWEEP_SPEEDUP_TARGET
-        reached = value >= limit and row["same_records"] and not row["failed"]
-        where = {"arm": f"{row['workers']} workers"}
-        targets.append(target("sweep_speedup", where, "", value, limit, reached))
-    return targets
-
-
 def run(quick: bool = False, scaling: bool = False, hardware: bool = False) -> dict:
     """Runs the bench; returns the report (the JSON content). ``hardware``:
     the ``hardware`` section too (:mod:`blf_drake.bench.hardware_timing`)."""
-    repetitions = 1 if quick else 3
-    duration = 0.2 if quick else CLOSED_LOOP_SECONDS
+    # Rounds: a count (--quick), or as many as fill the budget (at least 5).
+    rounds = QUICK_ROUNDS if quick else rounds_for
+    fixed_rounds = QUICK_ROUNDS if quick else MIN_ROUNDS
+    duration = QUICK_SECONDS if quick else CLOSED_LOOP_SECONDS
+    sweep_seconds = QUICK_SECONDS if quick else SWEEP_SECONDS
     scenarios = bench_scenarios(duration)
-    yd_rows, tables = bench_yd_table(scenarios, repetitions)
-    closed_loop = bench_closed_loop(scenarios, tables, duration, repetitions)
-    regressor = bench_regressor(scenarios, tables, 50 if quick else 1000, repetitions)
-    analysis_rows = bench_analysis(scenarios, duration, repetitions)
+    yd_rows, tables = bench_yd_table(scenarios, 1 if quick else 3)
+    closed_loop = bench_closed_loop(scenarios, tables, duration, rounds)
+    regressor = bench_regressor(scenarios, tables, 50 if quick else 1000, fixed_rounds)
+    analysis_rows = bench_analysis(scenarios, duration, rounds)
+    overhead = [bench_sweep_overhead(2 if quick else OVERHEAD_RUNS, sweep_seconds)]
     sweep_rows = []
     if scaling:
         sweep_rows = bench_sweep_scaling(
             4 if quick else SWEEP_RUNS,
-            0.2 if quick else SWEEP_SECONDS,
-            rounds=1 if quick else 2,
+            sweep_seconds,
+            rounds=QUICK_ROUNDS if quick else SWEEP_ROUNDS,
         )
+        for row in overhead:  # at the speedup measured, not an ideal 2
+            row["projected_s_1000_runs_2_workers_measured"] = project(
+                row, 1000, sweep_rows[-1]["speedup"]
+            )
     report = {
         "quick": quick,
         "closed_loop": closed_loop,
-        "targets": check_targets(closed_loop, regressor, analysis_rows, sweep_rows),
+        "targets": check_targets(
+            closed_loop, regressor, analysis_rows, sweep_rows, overhead
+        ),
         "regressor": regressor,
         "yd_table": yd_rows,
         "analysis": analysis_rows,
         "sweep_scaling": sweep_rows,
+        "sweep_overhead": overhead,
     }
     if scaling:
-        report["scaling"] = bench_scaling(50 if quick else 1000, repetitions)
+        report["scaling"] = bench_scaling(50 if quick else 1000, 1 if quick else 3)
     if hardware:
         report["hardware"] = bench_hardware(1.0 if quick else HARDWARE_SECONDS)
         report["targets"] += hardware_targets(report["hardware"])
@@ -291,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--json", type=Path, help="write the report as JSON here")
     parser.add_argument(
-        "--quick", action="store_true", help="one repetition, short horizon"
+        "--quick", action="store_true", help="two rounds, short horizon"
     )
     parser.add_argument(
         "--scaling",
