@@ -14,15 +14,19 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.image import imread
 
 from blf_drake.cli.main import format_table
-from blf_drake.outputs import gain_plots, plots
+from blf_drake.model.parameter_labels import parameter_description
+from blf_drake.outputs import gain_plots, parameter_plots, plots
+from blf_drake.outputs.plot_layout import DPI, FactorInLabels, decimate
 from blf_drake.scenario import (
     build_loop,
+    find_scenario,
     load_scenario,
     parse_scenario,
     prepare,
     report_design,
     run_design,
 )
+from blf_drake.systems.diagram import MakeRegressor
 
 DURATION = 1.0
 
@@ -174,19 +178,298 @@ def test_parameter_estimates_against_the_controllers_theta(paper):
         assert names[j] in estimate.get_label()
 
 
-def test_many_parameters_get_a_grid_of_small_axes(paper):
+def test_many_parameters_are_grouped_each_drawn_once(paper):
+    """50 parameters of no known body: 5 axes of 10 errors θ̂_j − θ_j each,
+    every parameter once, lines equal to the errors where drawn."""
     _, results = paper
     result = results["log"]
     p = 50
-    theta_hat = np.outer(result.t, np.arange(p))
-    many = dataclasses.replace(result, theta_hat=theta_hat)
+    theta = np.arange(p, dtype=float)
+    many = dataclasses.replace(result, theta_hat=np.outer(result.t, theta))
     names = [f"theta{j}" for j in range(p)]
-    fig = plots.plot_parameter_estimates(many, np.arange(p), names, "arm")
+    fig = plots.plot_parameter_estimates(many, theta, names, "arm")
     axes = _visible_axes(fig)
-    assert len(axes) == p
-    assert [ax.get_title() for ax in axes] == names
+    assert len(axes) == 5
+    drawn = _grouped_lines(axes, names)
+    assert sorted(drawn) == list(range(p))
+    for j, line in drawn.items():
+        _assert_samples_of(line, result.t, many.theta_hat[:, j] - theta[j])
+    assert axes[0].get_title() == "parameters (1/5): peak 9"
+    _assert_texts_fit(fig)
     with pytest.raises(ValueError, match="do not match"):
-        plots.plot_parameter_estimates(many, np.arange(p), names[:-1], "arm")
+        plots.plot_parameter_estimates(many, theta, names[:-1], "arm")
+
+
+def _grouped_lines(axes, names) -> dict:
+    """{j: the line of parameter j} over the grouped figure's axes, each
+    parameter in the axes of its group, under its short name."""
+    groups = parameter_plots.parameter_groups(names)
+    assert len(groups) == len(axes)
+    drawn = {}
+    for ax, (heading, members, shorts) in zip(axes, groups, strict=True):
+        assert ax.get_title().startswith(f"{heading}: peak ")
+        lines = _data_lines(ax)
+        assert [line.get_label() for line in lines] == [
+            short if len(short) <= 24 else f"{short[:12]}…{short[-11:]}"
+            for short in shorts
+        ]
+        assert [line.get_label() for line in ax.get_legend().get_lines()] == [
+            line.get_label() for line in lines
+        ]
+        (zero,) = [line for line in ax.get_lines() if line.get_linestyle() == "--"]
+        np.testing.assert_array_equal(zero.get_ydata(), [0.0, 0.0])
+        drawn.update(zip(members, lines, strict=True))
+    return drawn
+
+
+def _assert_samples_of(line, t, y):
+    """The line draws samples of (t, y) in time order, with y's max and min
+    (and its first and last sample) exactly: at most two a pixel column."""
+    x, drawn = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+    index = np.searchsorted(t, x)
+    np.testing.assert_array_equal(t[index], x)
+    assert np.all(np.diff(index) > 0)
+    np.testing.assert_array_equal(drawn, y[index])
+    assert drawn.max() == y.max() and drawn.min() == y.min()
+    assert index[0] == 0 and index[-1] == len(t) - 1
+    assert len(x) <= max(len(t), 2 * parameter_plots.LINE_BUCKETS + 2)
+
+
+def _drawn_texts(fig) -> list:
+    """[(owner axes or None, text, its box in pixels)] of every text the
+    rendered figure shows: titles, axis labels, the tick labels inside the
+    limits, the axes' factors (×10⁻⁶), legends, the figure's own texts."""
+    fig.set_dpi(DPI)  # as written
+    FigureCanvasAgg(fig).draw()
+    renderer = fig.canvas.get_renderer()
+    found = [(None, text) for text in fig.texts]  # the suptitle among them
+    for legend in fig.legends:
+        found += [(None, t) for t in (legend.get_title(), *legend.get_texts())]
+    for ax in _visible_axes(fig):
+        texts = [ax.title, ax.xaxis.label, ax.yaxis.label]
+        texts += [ax.xaxis.get_offset_text(), ax.yaxis.get_offset_text()]
+        for axis, limits in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
+            low, high = sorted(limits)
+            slack = 1e-9 * (high - low)
+            texts += [
+                tick.label1
+                for tick in axis.get_major_ticks()
+                if low - slack <= tick.get_loc() <= high + slack
+            ]
+        if ax.get_legend() is not None:
+            legend = ax.get_legend()
+            texts += [legend.get_title(), *legend.get_texts()]
+        found += [(ax, text) for text in texts]
+    return [
+        (owner, text, text.get_window_extent(renderer))
+        for owner, text in found
+        if text.get_visible() and text.get_text().strip()
+    ]
+
+
+def _overlap(a, b, slack=0.5) -> bool:
+    return (
+        min(a.x1, b.x1) - max(a.x0, b.x0) > slack
+        and min(a.y1, b.y1) - max(a.y0, b.y0) > slack
+    )
+
+
+def _assert_texts_fit(fig):
+    """Every text inside the figure, none over another, none over an axes
+    but its own (tick labels touch theirs)."""
+    texts = _drawn_texts(fig)
+    assert len(texts) > 10
+    frame = fig.bbox
+    axes = _visible_axes(fig)
+    for k, (owner, text, box) in enumerate(texts):
+        shown = repr(text.get_text())
+        assert frame.x0 - 0.5 <= box.x0 and box.x1 <= frame.x1 + 0.5, shown
+        assert frame.y0 - 0.5 <= box.y0 and box.y1 <= frame.y1 + 0.5, shown
+        for ax in axes:
+            if ax is not owner:
+                assert not _overlap(box, ax.bbox), f"{shown} over {ax.get_title()}"
+        for _, other, other_box in texts[k + 1 :]:
+            assert not _overlap(box, other_box), f"{shown} over {other.get_text()!r}"
+
+
+@pytest.fixture(scope="module")
+def iiwa14():
+    """The 7-dof arm's 55 base parameters, a 2.5 s tan run (2501 samples:
+    more than the figure's lines keep)."""
+    prepared = prepare(load_scenario("iiwa14"))
+    return prepared, {"tan": run_design(prepared, "tan", duration=2.5)}
+
+
+def test_the_iiwa14s_55_parameters_in_nine_readable_axes(iiwa14):
+    """One axes per body (link_2 … link_ee, the joints' damping, their
+    reflected inertia), at most 10 lines each, the whole figure on a screen
+    at 100 %; each line s_j (θ̂_j − θ_j), its max and min exact."""
+    prepared, results = iiwa14
+    result = results["tan"]
+    (fig,) = parameter_plots.parameter_figures(prepared, results, "iiwa14").values()
+    axes = _visible_axes(fig)
+    assert len(axes) == 9
+    width, height = fig.get_size_inches() * DPI
+    assert width <= 1920 and height <= 1080
+    theta, names = plots.true_parameters(prepared)
+    assert len(names) == 55
+    scale = parameter_plots.torque_scale(prepared, result.t)
+    drawn = _grouped_lines(axes, names)
+    assert sorted(drawn) == list(range(55))
+    error = (result.theta_hat - theta) * scale
+    for j, line in drawn.items():
+        _assert_samples_of(line, result.t, error[:, j])
+        assert len(line.get_xdata()) < len(result.t)  # thinned
+    titles = [ax.get_title() for ax in axes]
+    assert titles[0].startswith("link_2: peak ")
+    assert titles[-2].startswith("joint damping: peak ")
+    assert titles[-1].startswith("reflected inertia: peak ")
+    peak = np.abs(error[:, [j for j, _ in _members(names, "link_2")]]).max()
+    assert titles[0] == f"link_2: peak {peak:.2g} N·m"
+    assert [ax.get_ylabel() for ax in axes[::3]] == ["s_j (θ̂_j − θ_j) [N·m]"] * 3
+    (note,) = [text for text in fig.texts if text.get_text() != fig.get_suptitle()]
+    assert "RMS over the run of ‖Yd_j(t)‖" in note.get_text().replace("\n", " ")
+    assert "theta_hat_final" in note.get_text()
+    _assert_texts_fit(fig)
+
+
+def _members(names, group):
+    return [
+        (j, short)
+        for heading, members, shorts in parameter_plots.parameter_groups(names)
+        if heading == group
+        for j, short in zip(members, shorts, strict=True)
+    ]
+
+
+def test_the_torque_scale_is_the_rms_of_each_desired_regressor_column(iiwa14):
+    prepared, results = iiwa14
+    t = results["tan"].t[:40]
+    regressor = MakeRegressor(prepared.plant, prepared.scenario.regressor)
+    Yd = np.array([regressor.calc(*prepared.trajectory.Eval(tk)) for tk in t])
+    expected = np.sqrt(np.mean(np.sum(Yd**2, axis=1), axis=0))
+    np.testing.assert_allclose(
+        parameter_plots.torque_scale(prepared, t), expected, rtol=1e-9, atol=1e-12
+    )
+    assert expected.min() > 0.0  # every base parameter acts along the path
+
+
+def test_long_and_unknown_names_still_fit(paper):
+    """Names far longer than a legend or a title holds are cut, with "…"; a
+    body of 14 parameters is split in two axes; axes factors ×10⁻⁷ and
+    ×10⁴; nothing overlaps."""
+    body = "a_body_with_a_name_much_longer_than_any_axes_title"
+    kinds = ["m", "mcx", "mcy", "mcz"]
+    kinds += [f"I{axes}" for axes in ("xx", "yy", "zz", "xy", "xz", "yz")]
+    names = [f"{body}.{kind}" for kind in kinds]
+    names += [f"{body}.{kind} + 0.5*other.m" for kind in kinds[:4]]
+    names += [f"an_unknown_parameter_with_a_long_name_{k}" for k in range(3)]
+    t = np.linspace(0.0, 3.0, 3001)
+    theta = np.linspace(1e-7, 2e4, len(names))
+    theta[:10] = 1e-7  # one axes of errors of 1e-7, the others up to 1e4
+    theta_hat = theta * (1.0 + np.outer(np.sin(7.0 * t), np.ones(len(names))))
+    result = dataclasses.replace(paper[1]["tan"], t=t, theta_hat=theta_hat)
+    scale = np.ones(len(names))
+    fig = plots.plot_parameter_estimates(result, theta, names, "arm", scale=scale)
+    axes = _visible_axes(fig)
+    assert len(axes) == 3
+    drawn = _grouped_lines(axes, names)
+    assert sorted(drawn) == list(range(len(names)))
+    for j, line in drawn.items():
+        _assert_samples_of(line, t, theta_hat[:, j] - theta[j])
+    assert axes[0].get_title().startswith("a_body_with_a…y_axes_title (1/2): peak")
+    assert drawn[16].get_label() == "an_unknown_p…long_name_2"
+    _assert_texts_fit(fig)
+    # Each y tick label is its value, the power of ten in it (1.0e-7, 1e4).
+    for ax in axes:
+        labels = [t for _, t, _ in _drawn_texts(fig) if t in ax.get_yticklabels()]
+        assert len(labels) >= 3
+        for label in labels:
+            value = float(label.get_text().replace("\N{MINUS SIGN}", "-"))
+            assert value == pytest.approx(label.get_position()[1], abs=1e-12)
+    assert "1.0e-7" in {t.get_text() for t in axes[0].get_yticklabels()}
+
+
+def test_the_paper_arms_five_parameters_keep_an_axes_each(paper):
+    """θ̂_j against θ_j, titled with what each is, every text clear."""
+    prepared, results = paper
+    (fig,) = parameter_plots.parameter_figures(
+        prepared, {"tan": results["tan"]}, "paper"
+    ).values()
+    assert len(_visible_axes(fig)) == 5
+    assert "parameter estimates" in fig.get_suptitle()
+    _assert_texts_fit(fig)
+
+
+def test_decimated_lines_keep_every_max_and_min():
+    rng = np.random.default_rng(7)
+    for n, buckets in ((5, 1), (2001, 7), (5001, 500), (30001, 500), (30001, 640)):
+        x = np.linspace(0.0, 1.0, n)
+        y = np.cumsum(rng.standard_normal(n))
+        y[rng.integers(n)] += 50.0  # a spike of one sample
+        kept_x, kept_y = decimate(x, y, buckets)
+        if n <= 4 * buckets:
+            assert kept_x is x and kept_y is y
+            continue
+        index = np.searchsorted(x, kept_x)
+        np.testing.assert_array_equal(y[index], kept_y)
+        assert np.all(np.diff(index) > 0) and index[0] == 0 and index[-1] == n - 1
+        assert len(index) <= 2 * buckets + 2
+        size = -(-n // buckets)
+        for start in range(0, n, size):  # each pixel column's extremes
+            inside = (index >= start) & (index < start + size)
+            assert kept_y[inside].max() == y[start : start + size].max()
+            assert kept_y[inside].min() == y[start : start + size].min()
+    y = np.arange(10000.0)
+    y[17] = np.nan  # a gap: kept whole, as it is drawn
+    assert decimate(y, y, 10)[1] is y
+
+
+@pytest.mark.parametrize(
+    "ticks, labels",
+    [
+        (
+            [-1e-6, -5e-7, 0.0, 5e-7, 1e-6],
+            ["−1.0e-6", "−0.5e-6", "0", "0.5e-6", "1.0e-6"],
+        ),
+        ([0.0, 0.25, 0.5], ["0", "0.25", "0.50"]),
+        ([-1e4, 0.0, 1e4, 2e4], ["−1e4", "0", "1e4", "2e4"]),
+        ([0.2, 0.2001, 0.2002], ["0.2000", "0.2001", "0.2002"]),
+        ([-15.0, -10.0, -5.0, 0.0], ["−15", "−10", "−5", "0"]),
+    ],
+)
+def test_tick_labels_carry_their_power_of_ten(ticks, labels):
+    assert FactorInLabels().format_ticks(ticks) == labels
+
+
+def test_the_true_line_follows_the_true_arm(tmp_path):
+    """θ scaled by 1.5 from the start and a payload from t = 0.5 s: the
+    dashed θ_j is the simulated arm's, the sample at 0.5 s the one before."""
+    text = find_scenario("paper").read_text().replace("duration: 20.0", "duration: 1.0")
+    faults = (
+        "faults: {true_theta_scale: [1.5], payload: {mass: 0.5, time: 0.5, "
+        "position: [0.5, 0.02, 0.0]}}\n"
+    )
+    prepared = prepare(parse_scenario(text + faults))
+    result = run_design(prepared, "tan")
+    regressor = MakeRegressor(prepared.plant, prepared.scenario.regressor)
+    before, after = (regressor.parameters(c) for _, c in prepared.true_segments())
+    nominal, names = plots.true_parameters(prepared)
+    assert not np.allclose(before, nominal) and not np.allclose(before, after)
+    theta = parameter_plots.true_theta(prepared, result.t)
+    change = int(np.searchsorted(result.t, 0.5))
+    assert result.t[change] == pytest.approx(0.5)
+    np.testing.assert_array_equal(theta[: change + 1], np.tile(before, (change + 1, 1)))
+    np.testing.assert_array_equal(
+        theta[change + 1 :], np.tile(after, (1000 - change, 1))
+    )
+    fig = plots.plot_parameter_estimates(result, theta, names, "paper")
+    for j, ax in enumerate(_visible_axes(fig)):
+        _, true = ax.get_lines()
+        _assert_samples_of(true, result.t, theta[:, j])
+        assert true.get_linestyle() == "--"
+    paths = plots.write_scenario_figures(prepared, {"tan": result}, tmp_path)
+    assert tmp_path / "parameters_tan.png" in paths
 
 
 def test_certified_bound_bars(paper):
@@ -333,7 +616,8 @@ def test_the_paper_parameters_are_what_their_titles_say(paper):
     assert titles[2] == "p3 [kg·m²]\n= m2 l1 lc2"
     assert titles[3] == "fd1 [N·m·s/rad]\nviscous friction of joint 1"
     (legend,) = fig.legends
-    assert "lc_i: joint i to that centre" in legend.get_title().get_text()
+    note = legend.get_title().get_text().replace("\n", " ")
+    assert "lc_i: joint i to that centre" in note
 
 
 @pytest.mark.parametrize(
@@ -363,7 +647,7 @@ def test_the_paper_parameters_are_what_their_titles_say(paper):
     ],
 )
 def test_parameter_descriptions(name, prismatic, expected):
-    assert plots.parameter_description(name, prismatic) == expected
+    assert parameter_description(name, prismatic) == expected
 
 
 THREE_LINK = """directives:
@@ -408,7 +692,7 @@ def test_a_prismatic_joint_is_in_metres_and_newtons(three_link, tmp_path):
     assert gains.axes[0].get_ylabel() == "Ke_3(e) [N/m]"
     theta, names = plots.true_parameters(prepared)
     fig = plots.plot_parameter_estimates(
-        results["tan"], theta, names, "arm", plant=prepared.plant
+        results["tan"], theta, names, "arm", plant=prepared.plant, grouped=False
     )
     titles = dict(
         zip(names, (ax.get_title() for ax in _visible_axes(fig)), strict=True)
@@ -417,6 +701,26 @@ def test_a_prismatic_joint_is_in_metres_and_newtons(three_link, tmp_path):
     assert titles["joint_3.reflected_inertia"] == "joint_3.reflected_inertia [kg]"
     assert titles["joint_1.damping"] == "joint_1.damping [N·m·s/rad]"
     assert titles["link_3.mcx"] == "link_3.mcx [kg·m]"
+    # Grouped (its 46 parameters' default), unscaled: each entry in its unit.
+    fig = plots.plot_parameter_estimates(
+        results["tan"], theta, names, "arm", plant=prepared.plant
+    )
+    labels = {
+        ax.get_title().split(":")[0]: [line.get_label() for line in _data_lines(ax)]
+        for ax in _visible_axes(fig)
+    }
+    assert labels["joint damping"] == [
+        "joint_1 [N·m·s/rad]",
+        "joint_2 [N·m·s/rad]",
+        "joint_3 [N·s/m]",
+    ]
+    assert labels["reflected inertia"][2] == "joint_3 [kg]"
+    assert labels["link_3"][1] == "mcx [kg·m]"
+    _assert_texts_fit(fig)
+    # As written, in N·m: the joints' factor ×10⁻⁶ above the axes, clear.
+    (scaled,) = parameter_plots.parameter_figures(prepared, results, "arm").values()
+    assert _visible_axes(scaled)[0].get_ylabel() == "s_j (θ̂_j − θ_j) [N·m]"
+    _assert_texts_fit(scaled)
 
 
 def test_the_table_gives_a_unit_per_cell_for_mixed_joints(three_link):

@@ -1,7 +1,10 @@
 """What every figure shares: the designs' colours, labels and units, the
-axes grids, one legend below the axes, and the zoom inset on a peak.
+axes grids (one placed by inches, :class:`FixedGrid`), one legend below the
+axes, the zoom inset on a peak, lines thinned to the pixels
+(:func:`decimate`) and tick labels that carry their power of ten.
 
 Used by :mod:`blf_drake.outputs.plots` (a run's time series),
+:mod:`blf_drake.outputs.parameter_plots` (θ̂),
 :mod:`blf_drake.outputs.gain_plots` (the gain designs and their certified bounds)
 and :mod:`blf_drake.outputs.sweep_plots`. Everything here works on a
 :class:`matplotlib.figure.Figure` built without pyplot.
@@ -9,12 +12,13 @@ and :mod:`blf_drake.outputs.sweep_plots`. Everything here works on a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import Formatter, MaxNLocator
 
 from blf_drake.analysis.metrics import tracking_error_of
 from blf_drake.systems.simulation import SimulationResult
@@ -24,6 +28,31 @@ DESIGN_COLORS = {"log": "tab:blue", "tan": "tab:green", "const": "tab:red"}
 DPI = 120
 #: (position, force) unit of a joint unless told otherwise: a revolute one.
 REVOLUTE_UNITS = ("rad", "N·m")
+
+
+def decimate(
+    x: np.ndarray, y: np.ndarray, buckets: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) thinned to what ``buckets`` pixel columns can show.
+
+    The samples are cut into ``buckets`` runs of equal length; of each run
+    only its smallest and its largest y are kept (in time order), and the
+    first and last sample: at most 2 ``buckets`` + 2 points, drawn as the
+    same envelope, the line's max and min exactly. A line of at most
+    4 ``buckets`` samples, or one with a NaN or an infinity, is kept whole.
+    """
+    x, y = np.asarray(x), np.asarray(y)
+    n = len(y)
+    if n <= 4 * buckets or not np.all(np.isfinite(y)):
+        return x, y
+    size = -(-n // buckets)  # ceil: the last run may be shorter
+    runs = np.pad(y, (0, size * buckets - n), mode="edge").reshape(buckets, size)
+    starts = np.arange(buckets) * size
+    keep = np.concatenate(
+        ([0, n - 1], starts + runs.argmin(axis=1), starts + runs.argmax(axis=1))
+    )
+    keep = np.unique(np.minimum(keep, n - 1))  # sorted: in time order
+    return x[keep], y[keep]
 
 
 def design_color(name: str, index: int) -> str:
@@ -39,10 +68,15 @@ def run_tracking_error(result: SimulationResult) -> np.ndarray:
     return tracking_error_of(result) if result.e is None else result.e
 
 
-def axes_grid(fig: Figure, count: int, ncols: int) -> list:
-    """``count`` axes sharing t in rows of ``ncols``, t labelled at the bottom."""
+def axes_grid(
+    fig: Figure, count: int, ncols: int, gridspec_kw: dict | None = None
+) -> list:
+    """``count`` axes sharing t in rows of ``ncols``, t labelled at the bottom
+    (``gridspec_kw``: where they go, for a figure without a layout engine)."""
     nrows = math.ceil(count / ncols)
-    grid = fig.subplots(nrows, ncols, sharex=True, squeeze=False).ravel()
+    grid = fig.subplots(
+        nrows, ncols, sharex=True, squeeze=False, gridspec_kw=gridspec_kw
+    ).ravel()
     for ax in grid[count:]:
         ax.set_visible(False)
     for j, ax in enumerate(grid[:count]):
@@ -50,6 +84,75 @@ def axes_grid(fig: Figure, count: int, ncols: int) -> list:
             ax.set_xlabel("t [s]")
             ax.xaxis.set_tick_params(labelbottom=True)
     return list(grid[:count])
+
+
+@dataclasses.dataclass(frozen=True)
+class FixedGrid:
+    """A grid of equal axes placed by inches, not by a layout engine: what
+    each axes and the room around it take, for a figure drawn many times
+    over (a layout engine measures every text before each draw)."""
+
+    #: Each axes' width and height.
+    axes: tuple[float, float]
+    #: Room left of the first column, right of the last, above, below.
+    left: float
+    right: float
+    top: float
+    bottom: float
+    #: Room between two columns, and between two rows.
+    between_columns: float
+    between_rows: float
+
+    def size(self, count: int, ncols: int) -> tuple[float, float]:
+        """The figure's width and height for ``count`` axes in rows of ``ncols``."""
+        nrows = math.ceil(count / ncols)
+        width = self.left + self.right + ncols * self.axes[0]
+        height = self.top + self.bottom + nrows * self.axes[1]
+        return (
+            width + (ncols - 1) * self.between_columns,
+            height + (nrows - 1) * self.between_rows,
+        )
+
+    def figure(self, count: int, ncols: int) -> tuple[Figure, list]:
+        """A figure of just the size for ``count`` axes in rows of ``ncols``."""
+        width, height = self.size(count, ncols)
+        fig = Figure(figsize=(width, height))
+        place = {
+            "left": self.left / width,
+            "right": 1.0 - self.right / width,
+            "top": 1.0 - self.top / height,
+            "bottom": self.bottom / height,
+            "wspace": self.between_columns / self.axes[0],
+            "hspace": self.between_rows / self.axes[1],
+        }
+        return fig, axes_grid(fig, count, ncols, place)
+
+
+class FactorInLabels(Formatter):
+    """Tick labels with their power of ten in each ("−1.5e-6"), nothing above
+    the axis: plain numbers for ticks from 1e-3 to 1e4, decimals as many as
+    the ticks' step needs."""
+
+    power = 0
+    decimals = 0
+
+    def set_locs(self, locs) -> None:
+        locs = np.asarray(locs, dtype=float)
+        largest = np.abs(locs).max(initial=0.0)
+        order = math.floor(math.log10(largest)) if largest > 0 else 0
+        self.power = order if not -3 <= order < 4 else 0
+        steps = np.diff(np.sort(locs)) / 10.0**self.power
+        step = steps[steps > 0].min(initial=1.0)
+        self.decimals = next(
+            (d for d in range(12) if abs(round(step, d) - step) <= 1e-9 * step), 12
+        )
+
+    def __call__(self, x, pos=None) -> str:
+        text = f"{x / 10.0**self.power:.{self.decimals}f}"
+        if float(text) == 0.0:
+            return "0"
+        text = text.replace("-", "\N{MINUS SIGN}")
+        return f"{text}e{self.power}" if self.power else text
 
 
 def joint_axes(fig: Figure, n: int) -> list:

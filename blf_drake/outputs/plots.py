@@ -10,36 +10,33 @@ without analysis ports (``e``, ``r``, ``Ke``, ``V``, ``Vdot`` None) gets its
 tracking error from qd − q, and has no Lyapunov figure.
 
 Axes are in the joints' own units (rad and N·m; m and N on a prismatic
-joint: pass ``joint_units`` from :func:`blf_drake.model.limits.joint_units`), and
-every θ entry is titled with what it is and its unit
-(:func:`parameter_description`). The layout they share (colours, axes
-grids, the legend, the zoom inset) is in :mod:`blf_drake.outputs.plot_layout`.
+joint: pass ``joint_units`` from :func:`blf_drake.model.limits.joint_units`).
+The parameter figures (a panel per θ entry for a few, the errors by body for
+many) are in :mod:`blf_drake.outputs.parameter_plots`, their functions here
+too. The layout they share (colours, axes grids, the legend, the zoom inset)
+is in :mod:`blf_drake.outputs.plot_layout`.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import DiagramBuilder
 
 from blf_drake.analysis.metrics import lyapunov_rate_bound
 from blf_drake.atomic_files import replacing
 from blf_drake.law.control_law import ControlGains
 from blf_drake.model import limits
-from blf_drake.model.parameter_labels import (
-    parameter_description,
-    parameter_note,
-    prismatic_joints,
-)
 from blf_drake.outputs.gain_plots import plot_certified_bounds, plot_gain_designs
+from blf_drake.outputs.parameter_plots import (  # here too, as they always were
+    parameter_figures,
+    plot_parameter_estimates,
+    true_parameters,
+)
 from blf_drake.outputs.plot_layout import (
     DPI,
-    axes_grid,
     figure_legend,
     per_joint_figure,
     run_tracking_error,
@@ -47,8 +44,16 @@ from blf_drake.outputs.plot_layout import (
     zoom_on_peak,
 )
 from blf_drake.scenario import PreparedScenario
-from blf_drake.systems.diagram import MakeArmPlant, MakeRegressor
 from blf_drake.systems.simulation import SimulationResult
+
+__all__ = [
+    "plot_lyapunov",
+    "plot_parameter_estimates",
+    "plot_torques",
+    "plot_tracking_errors",
+    "true_parameters",
+    "write_scenario_figures",
+]
 
 _LYAPUNOV_SIGNALS = ("e", "r", "Ke", "V", "Vdot")
 
@@ -102,66 +107,6 @@ def plot_torques(
     return fig
 
 
-def plot_parameter_estimates(
-    result: SimulationResult,
-    theta_true: np.ndarray,
-    names: list[str],
-    title: str,
-    *,
-    plant: MultibodyPlant | None = None,
-) -> Figure:
-    """θ̂_j(t) against the true θ_j (dashed), one small axes per parameter.
-
-    Each axes is titled with the parameter, its unit and (for the paper's
-    regressor) what it is (:func:`parameter_description`; ``plant`` tells
-    which joints are prismatic); a note under the figure defines the symbols.
-    """
-    theta_true = np.asarray(theta_true, dtype=float)
-    p = theta_true.size
-    if len(names) != p or result.theta_hat.shape[1:] != (p,):
-        raise ValueError(
-            f"{p} true parameters, {len(names)} names and θ̂ of shape "
-            f"{result.theta_hat.shape} do not match"
-        )
-    many = p > 8
-    ncols = math.ceil(math.sqrt(p)) if many else min(p, 3)
-    nrows = math.ceil(p / ncols)
-    fig = Figure(
-        figsize=(2.4 * ncols + 2.0, 1.4 + (1.35 if many else 2.1) * nrows),
-        layout="constrained",
-    )
-    grid = axes_grid(fig, p, ncols)
-    small = "x-small" if many else "small"
-    prismatic = prismatic_joints(plant)
-    for j, ax in enumerate(grid):
-        ax.plot(
-            result.t,
-            result.theta_hat[:, j],
-            color="tab:blue",
-            lw=1.0,
-            label=f"θ̂ {names[j]}",
-        )
-        ax.axhline(theta_true[j], color="k", ls="--", lw=0.9, label=names[j])
-        short, what, unit = parameter_description(names[j], prismatic)
-        heading = f"{short} [{unit}]" if unit else short
-        ax.set_title(f"{heading}\n{what}" if what else heading, fontsize=small)
-        ax.tick_params(labelsize=small)
-        ax.grid(alpha=0.3)
-    fig.legend(  # one key for all the small axes: each is titled by its θ_j
-        handles=grid[0].get_lines()[:2],
-        labels=[f"estimate θ̂_j ({result.design})", "true θ_j"],
-        loc="outside lower center",
-        ncols=2,
-        fontsize="small",
-        frameon=False,
-        # The symbols of the axes' titles, defined where the key is.
-        title=parameter_note(names) or None,
-        title_fontsize="x-small",
-    )
-    fig.suptitle(f"{title}: parameter estimates, design {result.design}")
-    return fig
-
-
 def plot_lyapunov(result: SimulationResult, gains: ControlGains, title: str) -> Figure:
     """V(t), and V̇(t) with the paper's bound −β‖x‖² (its eq. 33, V̇ ≤ −β‖x‖²).
 
@@ -201,16 +146,6 @@ def plot_lyapunov(result: SimulationResult, gains: ControlGains, title: str) -> 
     return fig
 
 
-def true_parameters(prepared: PreparedScenario) -> tuple[np.ndarray, list[str]]:
-    """The arm's own θ and its names, read as the controller reads them."""
-    plant = prepared.plant
-    if plant is None:  # a PreparedScenario built by hand
-        plant = MakeArmPlant(DiagramBuilder(), prepared.scenario.arm_source())
-    regressor = MakeRegressor(plant, prepared.scenario.regressor)
-    theta = regressor.parameters(plant.CreateDefaultContext())
-    return theta, list(regressor.parameter_names)
-
-
 def write_scenario_figures(
     prepared: PreparedScenario,
     results: Mapping[str, SimulationResult],
@@ -237,11 +172,8 @@ def write_scenario_figures(
             ran, prepared.Delta, name, units
         )
         figures["torques"] = plot_torques(ran, name, units)
-        theta, names = true_parameters(prepared)
+        figures.update(parameter_figures(prepared, ran, name))
         for design, result in ran.items():
-            figures[f"parameters_{design}"] = plot_parameter_estimates(
-                result, theta, names, name, plant=plant
-            )
             if all(getattr(result, k) is not None for k in _LYAPUNOV_SIGNALS):
                 figures[f"lyapunov_{design}"] = plot_lyapunov(
                     result, prepared.gains, name
