@@ -87,7 +87,11 @@ def test_dask_executor(serial):
     processes is tested in test_sweep_cluster.py)."""
     import distributed
 
-    with distributed.Client(processes=False, n_workers=1) as client:
+    from blf_drake.sweep.dask_pool import without_dashboard
+
+    with distributed.Client(
+        processes=False, n_workers=1, **without_dashboard()
+    ) as client:
         records = sweep(client.get_executor())
     assert without_timing(records) == without_timing(serial)
 

@@ -25,7 +25,6 @@ import pytest
 
 from blf_drake.cli.main import main
 from blf_drake.scenario import ScenarioError, load_scenario
-from blf_drake.sweep import cluster as sweep_cluster
 from blf_drake.sweep import monte_carlo as sweep_module
 from blf_drake.sweep import tasks as sweep_tasks
 from blf_drake.sweep.cluster import (
@@ -34,9 +33,13 @@ from blf_drake.sweep.cluster import (
     SchedulerSpec,
     parse_scheduler,
 )
+from blf_drake.sweep.dask_pool import without_dashboard
 from blf_drake.sweep.monte_carlo import SweepIncompleteError, Task, run_sweep
 from blf_drake.sweep.records import without_timing
 from blf_drake.sweep.tasks import deadline
+
+# Processes, signals or timing: make test-stress runs these beside a CPU hog.
+pytestmark = pytest.mark.concurrency
 
 DURATION = 0.4
 DESIGNS = ("tan", "const")
@@ -109,8 +112,8 @@ def cluster():
         distributed.LocalCluster(
             n_workers=2,
             threads_per_worker=1,
-            dashboard_address=None,
             silence_logs=logging.ERROR,
+            **without_dashboard(),
         ) as local,
         distributed.Client(local) as client,
     ):
@@ -161,21 +164,48 @@ def test_the_in_process_dask_executor_gives_the_serial_records(serial, cluster):
     assert without_timing(records) == without_timing(serial)
 
 
-def test_an_unreachable_scheduler_is_one_line_before_any_run(
-    tmp_path, capsys, monkeypatch
-):
+def test_an_unreachable_scheduler_is_one_line_before_any_run(tmp_path, capsys):
+    """Refused at once (distributed would retry for the whole timeout)."""
     with socket.socket() as probe:  # a port nobody listens on
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
-    monkeypatch.setattr(sweep_cluster, "CONNECT_TIMEOUT_S", 1.0)
     path = tmp_path / "runs.jsonl"
     argv = ["sweep", "paper", "--runs", "2", "--duration", str(DURATION)]
     argv += ["--scheduler", f"tcp://127.0.0.1:{port}", "--json", str(path)]
     assert main(argv) == 2
     out, err = capsys.readouterr()
     assert out == "" and len(err.splitlines()) == 1
-    assert f"--scheduler tcp://127.0.0.1:{port}: Timed out trying to connect" in err
+    assert f"--scheduler tcp://127.0.0.1:{port}: nothing listens there" in err
     assert not path.exists()  # nothing started, nothing written
+
+
+def test_a_local_cluster_has_no_dashboard_nor_port_8787():
+    """Its scheduler's HTTP server on a free loopback port: no "Port 8787 is
+    already in use" beside another cluster (a warning, an error in pytest)."""
+    pool = DaskPool(SchedulerSpec(local_workers=1))
+    pool.start(1)
+    try:
+        server = pool._cluster.scheduler.http_server
+        assert server.port != 8787 and server.address == "127.0.0.1"
+    finally:
+        pool.close()
+
+
+@pytest.mark.parametrize("kind", ["process pool", "local cluster"])
+def test_no_more_workers_start_than_there_are_tasks(kind):
+    local = kind == "local cluster"
+    four = DaskPool(parse_scheduler("local:4")) if local else ProcessPool(4)
+    seen = []
+    run_sweep(
+        load_scenario("paper"),
+        1,
+        seed=SEED,
+        duration=DURATION,
+        designs=("tan",),
+        executor=four,
+        progress=lambda record: seen.append(len(four.worker_pids())),
+    )
+    assert seen == [1]  # worker processes as the one task finished
 
 
 @pytest.mark.parametrize(
@@ -253,9 +283,18 @@ def test_the_command_line_exits_1_for_runs_not_run(tmp_path, monkeypatch, capsys
 # ------------------------------------------------------------ run timeout
 
 
-def test_a_run_past_its_timeout_is_a_record_with_its_reason(tmp_path, capsys):
+@pytest.mark.parametrize(
+    "workers, where",
+    [("2", "2 local worker processes"), ("1", "1 local worker process")],
+)
+def test_a_run_past_its_timeout_is_a_record_with_its_reason(
+    tmp_path, capsys, workers, where
+):
+    """The worker's own deadline, well inside the sweep's grace; with a time
+    limit even --workers 1 runs in a process of its own (one that could be
+    killed)."""
     path = tmp_path / "runs.jsonl"
-    argv = ["sweep", "paper", "--runs", "2", "--designs", "tan", "--workers", "2"]
+    argv = ["sweep", "paper", "--runs", "2", "--designs", "tan", "--workers", workers]
     argv += ["--run-timeout", "0.5", "--json", str(path)]  # a 20 s run: > 0.5 s
     assert main(argv) == 1
     records = file_records(path)
@@ -263,7 +302,8 @@ def test_a_run_past_its_timeout_is_a_record_with_its_reason(tmp_path, capsys):
     assert all(
         r["error"] == "timed out: still running after the 0.5 s limit" for r in records
     )
-    assert "run 0 tan: failed: timed out" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "run 0 tan: failed: timed out" in out and f"on {where}" in out
 
 
 def test_deadline_is_disarmed_on_leaving_its_block():
@@ -283,6 +323,7 @@ def test_deadline_is_disarmed_on_leaving_its_block():
     [
         (["--runs", "0"], "--runs = 0: must be in [1, 1000000]"),
         (["--runs", "2", "--workers", "0"], "--workers = 0: must be in [1, "),
+        (["--runs", "2", "--workers", "100000"], "--workers = 100000: must be in"),
         (["--runs", "2", "--scheduler", "somewhere"], "--scheduler somewhere: give"),
         (["--runs", "2", "--scheduler", "local:0"], "local:W needs a whole number"),
         (["--runs", "2", "--scheduler", "local:two"], "local:W needs a whole number"),
@@ -291,6 +332,10 @@ def test_deadline_is_disarmed_on_leaving_its_block():
             "--workers with --scheduler: give one",
         ),
         (["--runs", "2", "--run-timeout", "0"], "--run-timeout = 0.0: must be > 0"),
+        (
+            ["--runs", "2", "--scheduler", "local:100000"],
+            "--scheduler local:100000: at most local:",
+        ),
     ],
 )
 def test_bad_sweep_arguments_are_one_line_and_status_2(capsys, extra, expected):
@@ -307,10 +352,19 @@ def test_a_bad_scheduler_is_refused_by_the_library_too():
 # ---------------------------------------- Ctrl-C, and a killed main process
 
 
+#: ``python -m blf_drake`` as a terminal starts it, Ctrl-C raising
+#: KeyboardInterrupt, even where these tests run with SIGINT ignored (as a
+#: non-interactive shell's background job does, and its children inherit).
+AS_AT_A_TERMINAL = (
+    "import runpy, signal; signal.signal(signal.SIGINT, signal.default_int_handler);"
+    " runpy.run_module('blf_drake', run_name='__main__', alter_sys=True)"
+)
+
+
 def start_sweep(path, pool_options, runs=12):
     """A sweep in its own process group (as a terminal runs it); returns the
     process once the first run is on disk, and its worker processes then."""
-    command = [sys.executable, "-m", "blf_drake", "sweep", "paper", "--designs"]
+    command = [sys.executable, "-c", AS_AT_A_TERMINAL, "sweep", "paper", "--designs"]
     command += ["tan", "--runs", str(runs), "--duration", str(DURATION)]
     command += [*pool_options, "--json", str(path)]
     process = subprocess.Popen(
@@ -348,6 +402,7 @@ def test_ctrl_c_cancels_the_queue_keeps_the_runs_and_exits_130(tmp_path, pool):
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130, err
     assert "interrupted:" in err and "Traceback" not in err, err
+    assert "already in use" not in err and "Exception in callback" not in err, err
     records = file_records(path)  # every line whole
     assert 1 <= len(records) < 12  # the queue was cancelled
     assert_no_orphans(workers)
@@ -368,7 +423,7 @@ def test_cancelled_futures_are_not_logged_as_errors():
     client's own cancelling as it notices) is dropped; other errors stay."""
     from distributed.client import FutureCancelledError
 
-    from blf_drake.sweep.cluster import _not_cancelled
+    from blf_drake.sweep.dask_pool import _not_cancelled
 
     def record(error):
         try:

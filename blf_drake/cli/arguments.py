@@ -189,6 +189,10 @@ def parse_arguments(argv) -> argparse.Namespace:
     period.add_argument(
         "--json", type=Path, metavar="OUT.json", help="write the results as JSON here"
     )
+    from blf_drake.sweep.dask_pool import CONNECT_TIMEOUT_S
+    from blf_drake.sweep.run_pool import MAX_WORKERS_PER_CORE
+    from blf_drake.sweep.watchdog import GRACE_S
+
     sweep = commands.add_parser(
         "sweep",
         help="seeded Monte Carlo runs of a scenario",
@@ -205,21 +209,31 @@ def parse_arguments(argv) -> argparse.Namespace:
     sweep.add_argument("scenario", help=scenario_help)
     sweep.add_argument("--runs", type=int, required=True, help="number of runs")
     sweep.add_argument(
-        "--workers", type=int, default=1, help="processes (1: run here, in order)"
+        "--workers",
+        type=int,
+        default=1,
+        help=f"local worker processes, at most {MAX_WORKERS_PER_CORE} per core, "
+        "never more than the simulations (1: run here, in order, or in one "
+        "process with --run-timeout)",
     )
     sweep.add_argument(
         "--scheduler",
         metavar="ADDRESS",
         help="run on a Dask cluster (pip install 'blf_drake[cluster]'): a running "
-        "scheduler's address (tcp://HOST:8786), or local:W for a cluster of W "
-        "worker processes started for the sweep",
+        "scheduler's address (tcp://HOST:8786; one that does not answer as a "
+        f"scheduler within {CONNECT_TIMEOUT_S:g} s is refused, status 2), or "
+        "local:W for a cluster of W worker processes started for the sweep (as "
+        "--workers: a cap, never more than the simulations)",
     )
     sweep.add_argument(
         "--run-timeout",
         type=float,
         metavar="S",
         help="a simulation still running after S seconds stops and is recorded "
-        "as failed (default: no limit)",
+        "as failed, timed out (default: no limit); one whose worker is not back "
+        f"{GRACE_S:g} s later (stopped, or stuck in C++) is recorded so by the "
+        "sweep and its worker process killed (on a scheduler the sweep did not "
+        "start: its task cancelled, the worker left as it is)",
     )
     sweep.add_argument(
         "--json",

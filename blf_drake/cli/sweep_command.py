@@ -17,14 +17,11 @@ from blf_drake.scenario import ScenarioError
 
 #: The most runs one sweep takes (its task list and records live in memory).
 MAX_RUNS = 1_000_000
-#: The most local worker processes per core (each holds a prepared arm).
-MAX_WORKERS_PER_CORE = 8
 
 
 def sweep(args: argparse.Namespace) -> int:
     import signal
 
-    from blf_drake.sweep.cluster import DaskPool, ProcessPool, parse_scheduler
     from blf_drake.sweep.monte_carlo import SweepIncompleteError, run_sweep
     from blf_drake.sweep.summary import claim_lines, summarize
 
@@ -32,24 +29,9 @@ def sweep(args: argparse.Namespace) -> int:
         raise ScenarioError(f"--runs = {args.runs}: must be in [1, {MAX_RUNS}]")
     if args.seed < 0:
         raise ScenarioError(f"--seed = {args.seed}: must be >= 0")
-    most = MAX_WORKERS_PER_CORE * (os.cpu_count() or 1)
-    if not 1 <= args.workers <= most:
-        raise ScenarioError(
-            f"--workers = {args.workers}: must be in [1, {most}] "
-            f"({MAX_WORKERS_PER_CORE} per core of the {os.cpu_count()} here; a "
-            "cluster's workers are --scheduler's)"
-        )
     if args.run_timeout is not None and not args.run_timeout > 0:
         raise ScenarioError(f"--run-timeout = {args.run_timeout}: must be > 0")
-    pool = None
-    if args.scheduler is not None:
-        if args.workers != 1:
-            raise ScenarioError(
-                "--workers with --scheduler: give one (a cluster has its workers)"
-            )
-        pool = DaskPool(parse_scheduler(args.scheduler))
-    elif args.workers > 1:
-        pool = ProcessPool(args.workers)
+    pool = _pool(args)
     scenario, prepared = load_scenario_args(args)
     if args.vertices:
         if scenario.uncertainty is None:
@@ -121,6 +103,38 @@ def sweep(args: argparse.Namespace) -> int:
             print(f"  {task}: {why}")
         status = EXIT_FAILED
     return status
+
+
+def _pool(args: argparse.Namespace):
+    """Where the runs execute: None (here), W local processes or a Dask
+    cluster; at most MAX_WORKERS_PER_CORE local processes per core."""
+    from blf_drake.sweep.cluster import DaskPool, ProcessPool, parse_scheduler
+    from blf_drake.sweep.run_pool import MAX_WORKERS_PER_CORE
+
+    most = MAX_WORKERS_PER_CORE * (os.cpu_count() or 1)
+    if not 1 <= args.workers <= most:
+        raise ScenarioError(
+            f"--workers = {args.workers}: must be in [1, {most}] "
+            f"({MAX_WORKERS_PER_CORE} per core of the {os.cpu_count()} here; a "
+            "cluster's workers are --scheduler's)"
+        )
+    if args.scheduler is None:
+        if args.workers > 1 or args.run_timeout is not None:
+            # With a time limit even one worker is a process of its own: one
+            # that stops or sticks in C++ is killed, as this one could not be.
+            return ProcessPool(args.workers)
+        return None
+    if args.workers != 1:
+        raise ScenarioError(
+            "--workers with --scheduler: give one (a cluster has its workers)"
+        )
+    spec = parse_scheduler(args.scheduler)
+    if spec.local_workers is not None and spec.local_workers > most:
+        raise ScenarioError(
+            f"--scheduler {args.scheduler}: at most local:{most} "
+            f"({MAX_WORKERS_PER_CORE} per core of the {os.cpu_count()} here)"
+        )
+    return DaskPool(spec)
 
 
 def record_status(record: dict) -> str:

@@ -32,15 +32,16 @@ from blf_drake.scenario import (
 )
 from blf_drake.scenario.check import check_sweep
 from blf_drake.scenario.uncertainty import certify_scenario
-from blf_drake.sweep.cluster import RunPool, as_pool
 from blf_drake.sweep.records import (
     SweepFile,
     SweepSettings,
     scenario_identity,
     sweep_header,
 )
+from blf_drake.sweep.run_pool import RunPool, as_pool
 from blf_drake.sweep.set_draws import draw_from_set
 from blf_drake.sweep.tasks import RunTimeout, deadline, run_tasks
+from blf_drake.sweep.watchdog import GRACE_S
 
 # ------------------------------------------------------------- Monte Carlo
 
@@ -165,10 +166,35 @@ def run_one(
             record["report"] = report_design(prepared, result)
     except RunTimeout:
         record.pop("report", None)
-        record["error"] = f"timed out: still running after the {run_timeout:g} s limit"
+        record["error"] = timeout_reason(run_timeout)
     except Exception as error:  # recorded, so that the sweep goes on
         lines = traceback.format_exception_only(type(error), error)
         record["error"] = lines[-1].strip()
+    return record
+
+
+def timeout_reason(run_timeout: float) -> str:
+    """A timed-out record's ``error`` (what follows it, if anything, says more)."""
+    return f"timed out: still running after the {run_timeout:g} s limit"
+
+
+def overrun_record(
+    scenario: Scenario,
+    settings: SweepSettings,
+    task: Task,
+    run_timeout: float,
+    detail: str,
+    prepared: PreparedScenario,
+) -> dict:
+    """The record of a run the sweep stopped itself (its worker did not come
+    back ``detail`` says how long after its limit, nor what was done): the
+    keys :func:`run_one`'s timed-out record has, its draws made here."""
+    record: dict = {"run": task.run, "design": task.design}
+    try:
+        record["draws"] = draw_run(scenario, settings.seed, task.run, prepared)[1]
+    except Exception:  # as a run whose draws failed: no draws
+        pass
+    record["error"] = f"{timeout_reason(run_timeout)} ({detail})"
     return record
 
 
@@ -222,6 +248,7 @@ def run_sweep(
     path: Path | None = None,
     progress: SweepProgress | Callable[[dict], None] | None = None,
     run_timeout: float | None = None,
+    grace: float = GRACE_S,
 ) -> list[dict]:
     """Runs ``runs`` seeded draws of every design; returns all records by run.
 
@@ -240,6 +267,12 @@ def run_sweep(
     so is a file another sweep is writing: the file is locked). A
     failure of the machinery is no record: the task is retried, and what
     could not be run raises :class:`SweepIncompleteError` at the end.
+
+    ``run_timeout`` [s]: a run still running then stops and is recorded as
+    timed out, by the worker itself; on a pool the sweep started, a run not
+    back ``grace`` s later still (a worker stopped, or stuck in C++) is
+    recorded so by the sweep and its worker killed (a remote cluster's
+    worker: its task cancelled), see :mod:`blf_drake.sweep.watchdog`.
     """
     # Checks the scenario and its sweep section once, before any task (and
     # is the one a serial sweep's runs are prepared like).
@@ -256,6 +289,8 @@ def run_sweep(
         raise ScenarioError(f"--runs = {runs}: must be >= 1")
     if run_timeout is not None and not run_timeout > 0:
         raise ScenarioError(f"--run-timeout = {run_timeout}: must be > 0")
+    if not grace >= 0:
+        raise ScenarioError(f"grace = {grace}: must be >= 0")
     settings = SweepSettings(
         scenario.name,
         int(seed),
@@ -295,18 +330,25 @@ def run_sweep(
     def call(task: Task):
         return run_one, (scenario, settings, task.run, task.design, run_timeout)
 
+    def overran(task: Task, done: str) -> dict:
+        detail = f"not back {grace:g} s later either; {done}"
+        return overrun_record(scenario, settings, task, run_timeout, detail, prepared)
+
+    limit = None if run_timeout is None else run_timeout + grace
     pool = as_pool(executor) if tasks else None  # all on disk: no workers
     not_run: dict[Task, str] = {}
     try:
         if pool is not None:
-            pool.start()
+            pool.start(len(tasks))
         if out is not None:
             out.open()
         if pool is None:
             for task in tasks:
                 keep(run_one(*call(task)[1]))
         else:
-            not_run = run_tasks(pool, tasks, call, keep, observer.notice)
+            not_run = run_tasks(
+                pool, tasks, call, keep, observer.notice, limit=limit, timed_out=overran
+            )
     finally:
         if out is not None:
             out.close()

@@ -8,6 +8,8 @@ from its future is therefore the machinery's (a worker process died, the
 pool broke, the cluster lost a worker): that task is not a result; it is
 retried, alone, so that a task that kills its worker cannot take others
 down with it again, and given up after :data:`MACHINERY_RETRIES` retries.
+On a watched pool (one the sweep started), a run past its time limit is
+stopped and recorded by the client too (:mod:`blf_drake.sweep.watchdog`).
 
 :func:`deadline` bounds a run's wall time inside the worker: when it passes,
 :class:`RunTimeout` is raised in the thread running it (the simulation
@@ -21,9 +23,10 @@ import contextlib
 import ctypes
 import threading
 from collections.abc import Callable, Hashable, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, CancelledError, Future, wait
+from concurrent.futures import Future
 
-from blf_drake.sweep.cluster import RunPool
+from blf_drake.sweep.run_pool import RunPool
+from blf_drake.sweep.watchdog import NOT_BEGUN_FACTOR, NotBegunError, Watchdog
 
 #: A task failed by the machinery is retried this many times, then reported.
 MACHINERY_RETRIES = 2
@@ -103,34 +106,45 @@ def run_tasks(
     keep: Callable[[object], None],
     notice: Callable[[str], None] = lambda text: None,
     retries: int = MACHINERY_RETRIES,
+    limit: float | None = None,
+    timed_out: Callable[[Hashable, str], object] | None = None,
 ) -> dict[Hashable, str]:
     """Runs every task on ``pool``; ``keep(result)`` as each finishes.
 
     ``call(task)`` gives the (function, arguments) to submit. A task whose
     future fails (the machinery's failure, see the module docstring) is
     retried alone, up to ``retries`` times; returns {task: reason} of those
-    that could not be run. On any exception, a KeyboardInterrupt included,
-    what is in flight is cancelled and the pool interrupted before it
-    propagates.
+    that could not be run. With ``limit`` [s] on a watched pool, a run not
+    back ``limit`` s after it began is stopped and ``keep(timed_out(task,
+    what was done to stop it))`` kept instead. On any exception, a
+    KeyboardInterrupt included, what is in flight is cancelled and the pool
+    interrupted before it propagates.
     """
     queue = collections.deque(tasks)
     suspects: collections.deque = collections.deque()
     failures: collections.Counter = collections.Counter()
     lost: dict[Hashable, str] = {}
-    in_flight: dict[Future, tuple[Hashable, int]] = {}
+    in_flight: dict = {}  # future: task
+    watchdog = Watchdog(limit) if limit is not None and pool.watched else None
 
     def submit(task: Hashable) -> None:
-        generation = pool.generation
         fn, args = call(task)
         try:
             future = pool.submit(fn, *args)
         except Exception as error:  # e.g. a broken pool refuses work at once
             future = Future()
             future.set_exception(error)
-        in_flight[future] = (task, generation)
+        in_flight[future] = task
+        if watchdog is not None:
+            watchdog.sent(future)
 
-    def failed(task: Hashable, generation: int, error: BaseException) -> None:
-        pool.recover(error, generation)
+    def take(future) -> Hashable:
+        if watchdog is not None:
+            watchdog.forget(future)
+        return in_flight.pop(future)
+
+    def failed(task: Hashable, future, error: BaseException) -> None:
+        pool.recover(error, future)
         failures[task] += 1
         reason = describe_error(error)
         if failures[task] > retries:
@@ -139,6 +153,26 @@ def run_tasks(
         else:
             suspects.append(task)
             notice(f"{task}: the machinery failed ({reason}); retried")
+
+    def watch() -> None:
+        watchdog.seen(pool.running())
+        for future, where in watchdog.overran():
+            if future.done():  # back after all: its result is taken next
+                continue
+            task = take(future)
+            done = pool.abandon(future, where)
+            notice(
+                f"{task}: not back {limit:g} s after it began (on {where}): "
+                f"recorded as timed out; {done}"
+            )
+            keep(timed_out(task, done))
+        for future in watchdog.never_began():
+            if future.done():
+                continue
+            task = take(future)
+            done = pool.abandon(future, None)
+            late = f"not begun {NOT_BEGUN_FACTOR * limit:g} s after it was sent"
+            failed(task, future, NotBegunError(f"{late}; {done}"))
 
     try:
         while queue or suspects or in_flight:
@@ -150,21 +184,16 @@ def run_tasks(
             else:
                 while queue and (pool.window is None or len(in_flight) < pool.window):
                     submit(queue.popleft())
-            done, _ = wait(in_flight, timeout=POLL_S, return_when=FIRST_COMPLETED)
-            for future in done:
-                task, generation = in_flight.pop(future)
-                error = (
-                    CancelledError("cancelled by the executor")
-                    if future.cancelled()
-                    else future.exception()
-                )
+            for future in pool.wait(in_flight, POLL_S):
+                task = take(future)
+                result, error = pool.outcome(future)
                 if error is None:
-                    keep(future.result())
+                    keep(result)
                 else:
-                    failed(task, generation, error)
+                    failed(task, future, error)
+            if watchdog is not None:
+                watch()
     except BaseException:
-        for future in in_flight:
-            future.cancel()
-        pool.interrupt()
+        pool.interrupt(list(in_flight))
         raise
     return lost
