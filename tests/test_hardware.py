@@ -22,10 +22,11 @@ from blf_drake.hardware.messages import (
     CommandEncoder,
     StatusDecoder,
     StatusEncoder,
+    status_utime,
 )
 from blf_drake.hardware.records import LOG_FORMAT, hardware_report, write_log
 from blf_drake.hardware.setup import MakeHardwareSetup
-from blf_drake.hardware.sim_robot import SimulatedRobot
+from blf_drake.hardware.sim_robot import EXPIRY, SimulatedRobot
 from blf_drake.hardware.timing import TIMING_KEYS
 from blf_drake.model.dynamics import inverse_dynamics
 from blf_drake.scenario import load_scenario, run_design
@@ -75,6 +76,7 @@ def test_status_signs_are_converted_in_one_place(robot):
     else:  # the Panda's measured torque is as it is
         np.testing.assert_array_equal(message.joint_torque, tau_meas)
         assert message.utime == 250000
+    assert status_utime(data) == message.utime == 250000
     decoder = StatusDecoder(r)
     assert decoder.Decode(data) == pytest.approx(0.25)
     np.testing.assert_array_equal(decoder.q, q)
@@ -223,26 +225,128 @@ def _wait_until(condition, timeout=30.0):
         assert time.monotonic() < end, "timed out"
 
 
-def test_stalled_controller_makes_the_driver_hold_and_report_it():
-    setup = MakeHardwareSetup(_scenario("iiwa"), "iiwa", lcm_url="memq://")
-    lcm = DrakeLcm("memq://")
-    robot = SimulatedRobot(setup, lcm, lockstep=True)
-    encoder = CommandEncoder(setup.robot)
-    start = time.monotonic()
+def _past_the_start_guard(robot: SimulatedRobot, lcm: DrakeLcm):
+    """A pump of ``lcm`` and ``robot``, returned once past its start guard."""
 
     def pump():
         lcm.HandleSubscriptions(1)
         robot.Poll()
 
+    pump()  # its first status: the guard starts there, whenever that is
+    start = time.monotonic()
     _wait_until(lambda: pump() or time.monotonic() - start > START_GUARD + 0.05)
-    for k in range(5):  # a controller that sends five commands, then stalls
-        lcm.Publish(setup.robot.command_channel, encoder.Encode(np.zeros(7), k))
-        pump()
-    assert robot.Report()["steps"] == 5
-    _wait_until(lambda: pump() or robot.Report()["hold_ticks"] > 0)
+    return pump
+
+
+@pytest.mark.concurrency
+def test_stalled_controller_makes_the_driver_hold_and_report_it():
+    setup = MakeHardwareSetup(_scenario("iiwa"), "iiwa", lcm_url="memq://")
+    lcm = DrakeLcm("memq://")
+    robot = SimulatedRobot(setup, lcm, lockstep=False)
+    encoder = CommandEncoder(setup.robot)
+    pump = _past_the_start_guard(robot, lcm)
+    assert robot.Report()["holds"] == 1  # no command yet: it holds from the start
+    for _ in range(5):  # a controller that sends five commands, then stalls
+        last_sent = time.perf_counter()
+        lcm.Publish(setup.robot.command_channel, encoder.Encode(np.zeros(7), 0.0))
+    pump()
+    assert robot.Report()["commands"] == 5
+    _wait_until(lambda: pump() or robot.Report()["holds"] == 2)
+    assert time.perf_counter() - last_sent > EXPIRY["iiwa"]  # by receipt time
+    assert robot.Report()["commands"] == 5
+
+
+def test_a_stalled_controller_leaves_lockstep_time_waiting():
+    """In lockstep no command grows old: the robot repeats its status and
+    waits, however long the controller takes."""
+    setup = MakeHardwareSetup(_scenario("iiwa"), "iiwa", lcm_url="memq://")
+    lcm = DrakeLcm("memq://")
+    robot = SimulatedRobot(setup, lcm, lockstep=True)
+    statuses = []
+    lcm.Subscribe(setup.robot.status_channel, statuses.append)
+    pump = _past_the_start_guard(robot, lcm)
+    lcm.Publish(
+        setup.robot.command_channel,
+        CommandEncoder(setup.robot).Encode(np.zeros(7), 0.0),
+    )
+    pump()
+    start = time.monotonic()
+    _wait_until(lambda: pump() or time.monotonic() - start > 6 * EXPIRY["iiwa"])
+    lcm.HandleSubscriptions(0)  # the last status published
     report = robot.Report()
-    assert report["holds"] == 1 and report["commands"] == 5
-    assert report["first_hold_time"] == pytest.approx(5 * setup.period)
+    assert report["steps"] == report["commands"] == 1
+    assert report["hold_ticks"] == 0 and report["first_hold_time"] is None
+    after = statuses[[status_utime(s) for s in statuses].index(1000) :]
+    assert len(after) >= 2 and {status_utime(s) for s in after} == {1000}
+    assert report["repeated_statuses"] == len(statuses) - 2
+
+
+@pytest.mark.parametrize("robot_name", ["iiwa", "panda"])
+def test_lockstep_ignores_duplicate_and_late_commands(robot_name):
+    setup = MakeHardwareSetup(_scenario(robot_name), robot_name, lcm_url="memq://")
+    lcm = DrakeLcm("memq://")
+    robot = SimulatedRobot(setup, lcm, lockstep=True)
+    encoder, channel = CommandEncoder(setup.robot), setup.robot.command_channel
+    pump = _past_the_start_guard(robot, lcm)
+    # The iiwa's commands carry the status time; the Panda's the wall clock.
+    stamp = {"iiwa": lambda t: t, "panda": lambda t: time.time()}[robot_name]
+    first = encoder.Encode(np.zeros(7), stamp(0.0))
+    sent = [first, first]  # answers the status at t = 0, then a duplicate
+    if robot_name == "iiwa":  # a late one: another torque, for t = 0 again
+        sent.append(encoder.Encode(np.ones(7), 0.0))
+    sent.append(encoder.Encode(np.ones(7), stamp(setup.period)))
+    for data in sent:
+        lcm.Publish(channel, data)
+        pump()
+    report = robot.Report()
+    assert report["steps"] == report["commands"] == 2
+    assert report["ignored_commands"] == len(sent) - 2
+    assert robot.time == pytest.approx(2 * setup.period)
+
+
+class _LosingLcm:
+    """memq:// that loses the messages ``lose(channel, data)`` names."""
+
+    def __init__(self, lose):
+        self._lcm, self._lose = DrakeLcm("memq://"), lose
+        self.lost = 0
+
+    def Subscribe(self, channel, handler):
+        self._lcm.Subscribe(channel, handler)
+
+    def HandleSubscriptions(self, timeout_millis):
+        return self._lcm.HandleSubscriptions(timeout_millis)
+
+    def Publish(self, channel, data):
+        if self._lose(channel, data):
+            self.lost += 1
+            return
+        self._lcm.Publish(channel, data)
+
+
+def test_lockstep_recovers_a_lost_status():
+    setup = MakeHardwareSetup(_scenario("iiwa"), "iiwa", duration=0.05,
+                              lcm_url="memq://")  # fmt: skip
+    # The status at t = 0.001 s lost once, as udpm:// loses it when a repeat
+    # of the initial state still waits in the controller's one-message queue.
+    channel = setup.robot.status_channel
+    lcm = _LosingLcm(
+        lambda c, data: c == channel and status_utime(data) == 1000 and not lcm.lost
+    )
+    robot = SimulatedRobot(setup, lcm, lockstep=True)
+    run = HardwareLoop(setup, lcm, idle=robot.Poll, watchdog=5.0).Run()
+    assert run.status == "ok", run.message
+    assert lcm.lost == 1
+    offline = run_design(setup.prepared, "tan", setup.duration)
+    assert len(run.log["t"]) == len(offline.t) == 51
+    np.testing.assert_allclose(run.log["q"], offline.q, rtol=0, atol=EQUIVALENCE_Q)
+    np.testing.assert_allclose(
+        run.log["theta_hat"], offline.theta_hat, rtol=0, atol=EQUIVALENCE_Q
+    )
+    report = robot.Report()
+    assert report["commands"] == 51 and report["hold_ticks"] == 0
+    assert report["ignored_commands"] == 0 and report["repeated_statuses"] >= 1
+    assert run.timing["missed"] == 0
 
 
 def test_a_command_inside_the_start_guard_aborts_the_driver():
@@ -256,3 +360,30 @@ def test_a_command_inside_the_start_guard_aborts_the_driver():
     )
     lcm.HandleSubscriptions(10)
     assert robot.stopped and robot.Report()["status"] == "aborted"
+
+
+def test_repeated_statuses_do_not_feed_the_watchdog():
+    """Every command after the 11th lost: the robot repeats its status at
+    t = 0.011 s and waits; the loop stops on its watchdog, not never."""
+    setup = MakeHardwareSetup(_scenario("iiwa"), "iiwa", duration=0.1,
+                              lcm_url="memq://")  # fmt: skip
+    channel, sent = setup.robot.command_channel, []
+
+    def lose(c, data):
+        if c != channel:
+            return False
+        sent.append(data)
+        return len(sent) > 11
+
+    lcm = _LosingLcm(lose)
+    last = []  # the statuses at t = 0.011 s: the first and its repeats
+    lcm.Subscribe(
+        setup.robot.status_channel,
+        lambda data: status_utime(data) == 11000 and last.append(data),
+    )
+    robot = SimulatedRobot(setup, lcm, lockstep=True)
+    run = HardwareLoop(setup, lcm, idle=robot.Poll, watchdog=0.5).Run()
+    assert (run.status, run.exit_status) == ("watchdog", 1), run.message
+    assert "no IIWA_STATUS for 0.5 s" in run.message
+    assert len(run.log["t"]) == 12 and robot.Report()["steps"] == 11
+    assert len(last) >= 2  # repeats came, and the watchdog still stopped it

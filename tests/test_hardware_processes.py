@@ -80,16 +80,22 @@ def _stop(process: subprocess.Popen, how=signal.SIGTERM) -> tuple[int, str]:
     return process.returncode, err
 
 
-# About 1 run in 12 here the controller's log lacks the tick at t = 0.001 s:
-# the simulated robot held once right after the first command (its report:
-# holds 1, first_hold_time 0.001, 199 commands for 201 steps), a start-up
-# race between the two processes not yet found (the same loop over memq://
-# in one process never loses it, nor did 15 runs driven from a script). Not
-# strict, so that it cannot fail the build; when it passes it checks the
-# equivalence in full. Open in the session note.
-@pytest.mark.xfail(
-    strict=False, reason="a start-up race loses the t = 0.001 s tick now and then"
-)
+def test_a_drake_subscription_keeps_one_message(multicast):
+    """What the lockstep is built against (see blf_drake.hardware.sim_robot):
+    over udpm:// pydrake's Subscribe keeps one undispatched message and LCM
+    drops the others that arrive before it is handled."""
+    url = _url()
+    publisher, subscriber = DrakeLcm(url), DrakeLcm(url)
+    got = []
+    subscriber.Subscribe("BLF_DRAKE_QUEUE", got.append)
+    for k in range(3):
+        publisher.Publish("BLF_DRAKE_QUEUE", bytes([k]))
+    time.sleep(0.5)  # LCM's receive thread reads all three meanwhile
+    while subscriber.HandleSubscriptions(50):
+        pass
+    assert got == [bytes([0])]
+
+
 @pytest.mark.parametrize(
     ("robot", "scenario", "extra"),
     [("iiwa", "iiwa14", ()), ("panda", "panda", ("--low-pass-hz", "0",
@@ -123,6 +129,7 @@ def test_udpm_lockstep_across_processes_equals_the_offline_run(
     assert report["status"] == "ok" and report["timing"]["ticks"] == len(log["t"])
     sim_report = json.loads((tmp_path / "sim.json").read_text())
     assert sim_report["commands"] == len(log["t"])
+    assert sim_report["hold_ticks"] == sim_report["ignored_commands"] == 0
 
 
 def test_sim_robot_killed_mid_run_stops_the_controller(multicast, tmp_path):

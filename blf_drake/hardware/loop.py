@@ -14,11 +14,18 @@ status received:
    where ``hardware.gravity`` is ``robot``;
 4. encodes and publishes the command at once, and records the tick.
 
+Statuses are told apart by their time (``utime``): each status time is
+answered once, and one not past the last answered (a repeat, as a robot in
+lockstep sends until it is answered, or a late one) is skipped; the iiwa's
+command carries the ``utime`` of the status it answers. A tick missed its
+deadline when a newer status than the one it answers came before its
+command left (a repeat of the same one does not count).
+
 No command goes out in the first :data:`START_GUARD` s after the first
 status (the iiwa driver aborts on one); the trajectory's t = 0 is the first
 status after it. The loop stops commanding (the driver's own hold takes
 over) when: the trajectory's duration is done (``ok``); a measured |e_i|
-reaches Δ_i (``barrier_crossed``); no status came for ``watchdog`` s
+reaches Δ_i (``barrier_crossed``); no new status came for ``watchdog`` s
 (``watchdog``; before the first status, :data:`FIRST_STATUS_TIMEOUT`);
 Ctrl-C (``interrupted``, within one wait of 1 ms); a message that does not
 decode (``failed``). In the loop garbage collection is off and every
@@ -38,7 +45,8 @@ from collections.abc import Callable
 import numpy as np
 from pydrake.lcm import DrakeLcm
 
-from blf_drake.hardware.messages import CommandEncoder, StatusDecoder
+from blf_drake.formatting import seconds
+from blf_drake.hardware.messages import CommandEncoder, StatusDecoder, status_utime
 from blf_drake.hardware.setup import HardwareSetup, gravity_compensation
 from blf_drake.hardware.timing import TickTimes
 
@@ -152,9 +160,10 @@ class HardwareLoop:
         self._pending_at = time.perf_counter()
         self._received += 1
 
-    def _Wait(self) -> tuple[bytes, float] | None:
-        """The newest status, or None once the loop must stop waiting."""
-        last = time.perf_counter()
+    def _Wait(self, since: float | None) -> tuple[bytes, float] | None:
+        """The newest status, or None once the loop must stop waiting: a stop
+        signal, or nothing for the watchdog since ``since`` (None: now)."""
+        last = time.perf_counter() if since is None else since
         limit = self._first_status_timeout if self._received == 0 else self._watchdog
         while self._pending is None or self._stop_signal:
             if self._stop_signal:
@@ -167,6 +176,13 @@ class HardwareLoop:
         data, at = self._pending, self._pending_at
         self._pending = None
         return data, at
+
+    def _NewerStatusWaiting(self, answered: int | None) -> bool:
+        """Whether a status newer than ``answered`` (its utime) has come."""
+        if self._pending is None:
+            return False
+        pending = status_utime(self._pending)
+        return answered is None or pending is None or pending > answered
 
     def Run(self) -> HardwareRunResult:
         """Runs until the trajectory is done or a stop (see the module)."""
@@ -204,11 +220,12 @@ class HardwareLoop:
         xd = np.zeros(2 * n)
         theta_hat = controller.theta_hat(context)
         theta_hat_dot = np.zeros_like(theta_hat)
-        first_wall = t0 = t_last = None
+        first_wall = t0 = t_last = published = None
         V_initial = None
         subtract_gravity = setup.robot_compensates_gravity
         while True:
-            got = self._Wait()
+            # The watchdog waits for a new status: repeats do not feed it.
+            got = self._Wait(None if t0 is None else published)
             if got is None:
                 if self._stop_signal:
                     return (
@@ -255,7 +272,7 @@ class HardwareLoop:
                 return (
                     "barrier_crossed",
                     f"|e_{i + 1}| = {abs(e[i]):.6g} reached Δ_{i + 1} = {Delta[i]:g} "
-                    f"at t = {t:.6g} s: stopped commanding",
+                    f"at t = {seconds(t)} s: stopped commanding",
                     V_initial,
                 )
             x[:n], x[n:] = q, v
@@ -272,7 +289,7 @@ class HardwareLoop:
                 )
             stamp = t_status if setup.robot.name == "iiwa" else time.time()
             self._lcm.HandleSubscriptions(0)  # the next status already here: missed
-            missed = self._pending is not None
+            missed = self._NewerStatusWaiting(status_utime(data))
             self._lcm.Publish(
                 setup.robot.command_channel, self._encoder.Encode(command, stamp)
             )
@@ -290,7 +307,7 @@ class HardwareLoop:
 
 
 def _t(t: float | None) -> str:
-    return "-" if t is None else f"{t:.6g} s"
+    return "-" if t is None else f"{seconds(t)} s"
 
 
 def _since(t_last: float | None, received: int) -> str:
@@ -298,7 +315,7 @@ def _since(t_last: float | None, received: int) -> str:
         return "no status at all"
     if t_last is None:
         return f"{received} statuses, before the first command"
-    return f"the last commanded at t = {t_last:.6g} s"
+    return f"the last commanded at t = {seconds(t_last)} s"
 
 
 def RunHardware(

@@ -25,6 +25,7 @@ status ``utime`` is the driver's clock. A command to the iiwa carries the
 from __future__ import annotations
 
 import dataclasses
+import struct
 
 import numpy as np
 from drake import (
@@ -81,6 +82,19 @@ ROBOTS = {
         torque_external_sign=-1.0,
     ),
 }  # fmt: skip
+
+
+#: A status's ``utime``: its first field, an int64 (big-endian, LCM's
+#: encoding) after the type's 8-byte fingerprint, in both status types.
+_UTIME = struct.Struct(">q")
+
+
+def status_utime(data: bytes) -> int | None:
+    """The ``utime`` [µs] of a status's bytes without decoding the rest (the
+    loop tells a new status from a repeat with it); None if too short."""
+    if len(data) < 8 + _UTIME.size:
+        return None
+    return _UTIME.unpack_from(data, 8)[0]
 
 
 def _output_bytes(port, context, serializer) -> bytes:

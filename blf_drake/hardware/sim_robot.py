@@ -15,16 +15,34 @@ MultibodyPlant simulated with the scenario's integrator. Its driver:
   arm's state every period (a ``ZeroOrderHold``): its gravity compensation
   is G_robot(q_k), held, as a 1 kHz servo computes it.
 
-A status every period (1 ms): ``--realtime`` follows the wall clock;
-``--lockstep`` publishes the initial state every period of wall time until
-the first command, then advances one period per command received
-(deterministic). The driver's guards: a command within the start guard
-(0.25 s of the first status) aborts it (as the iiwa driver does); a command
-older than ``expiry`` (iiwa 50 ms by receipt time; Panda 0.1 s of the wall
-clock by its ``utime``; in lockstep :data:`LOCKSTEP_EXPIRY`) is dropped and
-the robot holds (iiwa: a PD on the
-position where it began to hold; Panda: damping only), advancing in real
-time in either mode, counted in its report (:meth:`SimulatedRobot.Report`).
+A status every period (1 ms). ``--realtime`` follows the wall clock: a
+step every period with the last command, the driver's guards on it (a
+command within the start guard, 0.25 s of the first status, aborts it, as
+the iiwa driver does; one older than ``expiry``, iiwa 50 ms by receipt
+time, Panda 0.1 s of the wall clock by its ``utime``, is dropped and the
+robot holds: iiwa a PD on the position where it began to hold, Panda
+damping only), counted in its report (:meth:`SimulatedRobot.Report`).
+
+``--lockstep`` advances one period per command that answers its current
+status, and by nothing else: its time waits for the controller, so no
+command grows old in it and it never holds. Until such a command comes it
+repeats its current status every period of wall time (counted as
+``repeated_statuses``; before the first command that is the initial state,
+and the controller sends nothing in its first 0.25 s). The repeats are
+what make it deterministic over ``udpm://``: pydrake's
+``DrakeLcm.Subscribe`` keeps one undispatched message per subscription and
+LCM drops any other that arrives meanwhile, so a status can be lost (e.g.
+the first one after the first command, behind a repeat of the initial
+state still waiting in the controller's queue); the next repeat brings it.
+A command answers the current status unless it repeats, byte for byte,
+the command taken last (a duplicate) or, for the iiwa, its ``utime`` names
+another status (a late one): those are ignored (``ignored_commands``). The
+Panda's command carries the wall clock, not the status it answers; the
+controller answers each status time once and the robot publishes a new
+status only after a command, so one command at most is in flight and it
+answers the current status. The start guard aborts in lockstep too (wall
+time: the controller's own guard starts at its first status, after the
+robot's).
 """
 
 from __future__ import annotations
@@ -48,12 +66,9 @@ from blf_drake.systems.diagram import MakeArmPlant
 
 #: The driver's start guard [s]: a command sooner after its first status aborts.
 START_GUARD = 0.25
-#: A command older than this is dropped and the robot holds [s].
+#: In ``--realtime`` a command older than this is dropped and the robot
+#: holds [s] (never in ``--lockstep``: its time waits for the command).
 EXPIRY = {"iiwa": 0.05, "panda": 0.1}
-#: In ``--lockstep`` a command expires only after this long [s] of wall
-#: time: lockstep is about the arithmetic, not the deadlines, and a loaded
-#: machine may answer a status later than the real drivers' expiry.
-LOCKSTEP_EXPIRY = 2.0
 #: The holding PD of the iiwa (N·m/rad, N·m·s/rad) and the Panda's damping.
 HOLD_KP, HOLD_KD, PANDA_DAMPING = 100.0, 20.0, 10.0
 
@@ -108,8 +123,9 @@ class SimulatedRobot:
     """The simulated robot of a hardware setup on ``lcm`` (see the module).
 
     :meth:`OnCommand` is the command channel's handler; :meth:`Poll` does
-    what the wall clock asks (statuses before the first command, real-time
-    steps, holds); :meth:`Run` alternates the two until :meth:`Stop`.
+    what the wall clock asks (real time: steps and holds; lockstep: the
+    current status repeated); :meth:`Run` alternates the two until
+    :meth:`Stop`.
     """
 
     def __init__(
@@ -143,8 +159,7 @@ class SimulatedRobot:
         self._decoder = CommandDecoder(robot)
         self._encoder = StatusEncoder(robot)
         self._expiry = EXPIRY[robot.name]
-        if lockstep:
-            self._expiry = max(self._expiry, LOCKSTEP_EXPIRY)
+        self._period_us = self._T * 1e6
         panda = robot.name == "panda"
         self._alpha = (
             1.0 - math.exp(-2 * math.pi * low_pass_hz * self._T)
@@ -154,13 +169,15 @@ class SimulatedRobot:
         self._max_step = rate_limit * self._T if panda and rate_limit > 0 else math.inf
         self._filtered = np.zeros(self._n)
         self._command = np.zeros(self._n)
-        self._k = 0
+        self._k, self._published = 0, -1
         self._first_status = self._last_command = self._next_tick = None
+        self._last_taken: bytes | None = None
         self._hold_q: np.ndarray | None = None
         self._stopped = False
         self._counts = dict(
             commands=0, steps=0, hold_ticks=0, holds=0, clipped_ticks=0,
             rate_limited_ticks=0, refused_commands=0, expired_commands=0,
+            ignored_commands=0, repeated_statuses=0,
         )  # fmt: skip
         self._first_hold_time: float | None = None
         self.status, self.message = "ok", ""
@@ -194,22 +211,43 @@ class SimulatedRobot:
             )
             self._stopped = True
             return
-        if (
+        if self._lockstep:
+            self._OnLockstepCommand(data, utime)
+        elif (
             self._robot.name == "panda"
             and abs(utime * 1e-6 - time.time()) > self._expiry
         ):
             self._counts["expired_commands"] += 1
+        else:
+            self._Take(data, now)
+
+    def _OnLockstepCommand(self, data: bytes, utime: int) -> None:
+        """One step and the next status, if the command answers the current
+        status; else ignored (see the module)."""
+        if not self._Answers(data, utime):
+            self._counts["ignored_commands"] += 1
             return
+        self._Take(data, time.perf_counter())
+        self._Step(self._Driven(self._command))
+        self._Publish()
+        self._next_tick = time.perf_counter() + self._T
+
+    def _Answers(self, data: bytes, utime: int) -> bool:
+        if data == self._last_taken:
+            return False  # a duplicate of the command taken last
+        if self._robot.name == "iiwa":  # its utime is the status time it answers
+            return round(utime / self._period_us) == self._k
+        return True  # the Panda's utime is the wall clock (see the module)
+
+    def _Take(self, data: bytes, now: float) -> None:
         self._command[:] = self._decoder.tau
-        self._last_command = now
+        self._last_command, self._last_taken = now, data
         self._counts["commands"] += 1
         self._hold_q = None
-        if self._lockstep:
-            self._Step(self._Driven(self._command))
-            self._Publish()
 
     def Poll(self) -> None:
-        """Statuses before the first command, real-time steps, and holds."""
+        """Real time: a step each period (the command, or a hold); lockstep:
+        the current status again each period (see the module)."""
         if self._stopped:
             return
         now = time.perf_counter()
@@ -217,19 +255,15 @@ class SimulatedRobot:
             self._first_status = self._next_tick = now
         if now < self._next_tick:
             return
+        if self._lockstep:
+            self._next_tick = now + self._T
+            self._Publish()  # time waits for the command that answers it
+            return
         self._next_tick = max(self._next_tick + self._T, now - self._T)
         fresh = (
             self._last_command is not None and now - self._last_command <= self._expiry
         )
-        if self._lockstep and self._last_command is None:
-            self._Publish()  # lockstep: time waits for the first command
-            return
-        if self._lockstep and fresh:
-            return  # the command's own step published the status
-        if fresh:
-            self._Step(self._Driven(self._command))
-        else:
-            self._Step(self._Hold())
+        self._Step(self._Driven(self._command) if fresh else self._Hold())
         self._Publish()
 
     def Run(self, duration: float = math.inf) -> None:
@@ -282,6 +316,9 @@ class SimulatedRobot:
             self._counts["clipped_ticks"] += 1
 
     def _Publish(self) -> None:
+        if self._published == self._k:
+            self._counts["repeated_statuses"] += 1
+        self._published = self._k
         plant, context = self._plant, self._plant_context
         data = self._encoder.Encode(
             self.time,
