@@ -11,7 +11,6 @@ answer must come from a scheduler (not a worker, not another server).
 
 from __future__ import annotations
 
-import asyncio
 import socket
 import threading
 import time
@@ -65,6 +64,10 @@ def _identity(address: str, timeout: float, bound: float) -> object:
     """The server's reply to Dask's handshake and ``identity`` within
     ``timeout`` s (what is left of ``bound``), asked on a thread with its own
     event loop (the caller's may be running already)."""
+    # Imported here: every command's argument parser imports dask_pool for
+    # its constants, and asyncio (with ssl) would add ~30 ms to each start.
+    import asyncio
+
     outcome: dict = {}
 
     def ask() -> None:
