@@ -10,18 +10,26 @@ The paper scenario for 0.4 s and few runs keep each sweep to seconds on a
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import signal
 import socket
-import subprocess
 import sys
 import time
 
 import distributed
 import psutil
 import pytest
+from sweeps import (
+    DESIGNS,
+    DURATION,
+    POOLS,
+    RUNS,
+    SEED,
+    file_records,
+    start_in_session,
+    sweep,
+)
 
 from blf_drake.cli.main import main
 from blf_drake.scenario import ScenarioError, load_scenario
@@ -41,34 +49,8 @@ from blf_drake.sweep.tasks import deadline
 # Processes, signals or timing: make test-stress runs these beside a CPU hog.
 pytestmark = pytest.mark.concurrency
 
-DURATION = 0.4
-DESIGNS = ("tan", "const")
-RUNS = 3
-SEED = 5
-
-
-def file_records(path):
-    """Every record line of a sweep file (each line must be JSON)."""
-    lines = path.read_text().splitlines()
-    assert "sweep" in json.loads(lines[0])
-    return [json.loads(line) for line in lines[1:]]
-
-
 def by_task(records):
     return sorted(without_timing(records), key=lambda r: (r["run"], r["design"]))
-
-
-def sweep(executor=None, path=None, **options):
-    return run_sweep(
-        load_scenario("paper"),
-        RUNS,
-        seed=SEED,
-        duration=DURATION,
-        designs=DESIGNS,
-        executor=executor,
-        path=path,
-        **options,
-    )
 
 
 @pytest.fixture(scope="module")
@@ -367,23 +349,11 @@ def start_sweep(path, pool_options, runs=12):
     command = [sys.executable, "-c", AS_AT_A_TERMINAL, "sweep", "paper", "--designs"]
     command += ["tan", "--runs", str(runs), "--duration", str(DURATION)]
     command += [*pool_options, "--json", str(path)]
-    process = subprocess.Popen(
-        command,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
+    process = start_in_session(command)
     while not path.exists() or len(path.read_text().splitlines()) < 2:
         assert process.poll() is None, process.communicate()
         time.sleep(0.05)
     return process, psutil.Process(process.pid).children(recursive=True)
-
-
-POOLS = {
-    "process pool": ["--workers", "2"],
-    "local cluster": ["--scheduler", "local:2"],
-}
 
 
 def assert_no_orphans(workers):

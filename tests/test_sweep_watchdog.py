@@ -29,10 +29,18 @@ from concurrent.futures import Future
 
 import psutil
 import pytest
+from sweeps import (
+    DESIGNS,
+    DURATION,
+    POOLS,
+    RUNS,
+    SEED,
+    file_records,
+    start_in_session,
+    sweep,
+)
 
-from blf_drake.scenario import load_scenario
 from blf_drake.sweep.dask_pool import CONNECT_TIMEOUT_S
-from blf_drake.sweep.monte_carlo import run_sweep
 from blf_drake.sweep.records import without_timing
 from blf_drake.sweep.run_pool import RunPool
 from blf_drake.sweep.tasks import run_tasks
@@ -40,10 +48,6 @@ from blf_drake.sweep.watchdog import GRACE_S, NOT_BEGUN_FACTOR, Watchdog
 
 pytestmark = pytest.mark.concurrency
 
-DURATION = 0.4
-DESIGNS = ("tan", "const")
-RUNS = 3
-SEED = 5
 TIMEOUT = 5
 #: The bound on a hang only: a sweep of 6 short runs, one of them stopped.
 HANG_S = 300
@@ -75,13 +79,7 @@ def sweep_command(path, pool_options, stop=(1, "tan")):
     argv += ["--duration", str(DURATION), "--designs", *DESIGNS]
     argv += ["--run-timeout", str(TIMEOUT), "--json", str(path), *pool_options]
     command = [sys.executable, "-c", DRIVER, json.dumps(list(stop)), *argv]
-    process = subprocess.Popen(
-        command,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
+    process = start_in_session(command)
     try:
         process.out, process.err = process.communicate(timeout=HANG_S)
     finally:
@@ -114,24 +112,9 @@ def session_processes(session: int) -> list[psutil.Process]:
         time.sleep(0.2)
 
 
-def file_records(path):
-    lines = path.read_text().splitlines()
-    assert "sweep" in json.loads(lines[0])
-    return [json.loads(line) for line in lines[1:]]
-
-
 @pytest.fixture(scope="module")
 def serial():
-    records = run_sweep(
-        load_scenario("paper"), RUNS, seed=SEED, duration=DURATION, designs=DESIGNS
-    )
-    return {(r["run"], r["design"]): r for r in without_timing(records)}
-
-
-POOLS = {
-    "process pool": ["--workers", "2"],
-    "local cluster": ["--scheduler", "local:2"],
-}
+    return {(r["run"], r["design"]): r for r in without_timing(sweep())}
 
 
 @pytest.mark.parametrize("pool", POOLS)
