@@ -1,114 +1,147 @@
 """The bench's analysis case: what a run's analysis costs beyond simulating it.
 
 Per arm, its scenario's tan design over the bench's horizon, timed side by
-side in interleaved rounds (:mod:`blf_drake.bench.rounds`: a warm-up run of
-each case, then the rounds; every ratio the median of the rounds' ratios,
-with its spread):
+side in interleaved rounds, each round's runs cut in slices taken in turn
+(:mod:`blf_drake.bench.slices`: a warm-up run of each case, then the
+rounds; every ratio the median of the rounds' ratios, with its spread):
 
 - ``state_only``: the closed loop logging only the plant's state and θ̂,
-  simulated as :func:`blf_drake.systems.simulation.Simulate` does (its integrator,
-  its monitor of the barrier and of the step budget);
+  simulated as :func:`blf_drake.systems.simulation.Simulate` does
+  (:class:`~blf_drake.systems.simulation.LoopSimulator`: its integrator,
+  the true arm's changes, its monitor of the barrier and of the step
+  budget), its logs copied out as arrays;
 - ``run``: the run with every analysis output, as ``python -m blf_drake
-  run`` makes it: :func:`~blf_drake.scenario.simulate_design` (the loop
-  logging what the analysis cannot recompute, then τ, e, r, Ke, V, V̇
-  computed from the logs, :mod:`blf_drake.analysis.batched`) and
+  run`` makes it (:class:`~blf_drake.scenario.ScenarioSimulator`): the
+  loop logging what the analysis cannot recompute, simulated; then, after
+  the last slice, τ, e, r, Ke, V, V̇ computed from the logs
+  (``result()``, :mod:`blf_drake.analysis.batched`) and
   :func:`~blf_drake.scenario.report_design` (χ, −β‖x‖², the certified
   bound and the premises, :func:`blf_drake.analysis.metrics.theorem_check`);
 - ``ports``: the same run logging the controller's analysis ports at every
-  sample instead (``simulate_design(log_ports=True)``), with the same report.
+  sample instead (``log_ports=True``), with the same report.
 
 ``ratio_to_state_only`` is the whole run's wall time (simulation, analysis,
-report; building the loop is not counted) over ``state_only``'s, per round.
+report; building the loop and its Simulator is not counted, for either)
+over ``state_only``'s, per round.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-
 from blf_drake.bench.rounds import (
     Stopwatch,
     cpu_share,
     headline_keys,
-    interleave,
     median_of,
     ratio_keys,
     ratio_summary,
     rounds_record,
     summarize,
 )
-from blf_drake.scenario import PreparedScenario, build_loop, report_design
-from blf_drake.scenario.run import design_loop, simulate_loop
-from blf_drake.systems.barrier_monitor import BarrierMonitor
+from blf_drake.bench.slices import SLICES, interleave_slices, slice_boundaries
+from blf_drake.scenario import (
+    PreparedScenario,
+    ScenarioSimulator,
+    build_loop,
+    report_design,
+)
+from blf_drake.scenario.run import design_loop
+from blf_drake.systems.simulation import LoopSimulator
 
 DESIGN = "tan"
 CASES = ("state_only", "run", "ports")
 
 
-def _simulate_state_only(prepared: PreparedScenario, duration: float) -> dict:
-    """Wall and CPU time of Initialize + AdvanceTo of the loop logging state
-    and θ̂, set up as Simulate sets up a run (Simulate itself needs the
-    desired state's log to build its result)."""
-    loop = build_loop(
-        prepared,
-        DESIGN,
-        desired_regressor=prepared.desired_regressor(duration),
-        log_period=prepared.integrator.log_period,
-        logged=("state", "estimated_parameters"),
-    )
-    simulator = Simulator(loop.diagram)
-    ApplySimulatorConfig(prepared.integrator.to_simulator_config(), simulator)
-    plant_context = loop.plant.GetMyMutableContextFromRoot(
-        simulator.get_mutable_context()
-    )
-    loop.plant.SetPositions(plant_context, prepared.q0)
-    loop.plant.SetVelocities(plant_context, prepared.v0)
-    # The same monitor as Simulate's (the barrier, the step budget).
-    simulator.set_monitor(
-        BarrierMonitor(loop, simulator, duration, prepared.integrator.max_steps)
-    )
-    with Stopwatch() as clock:
-        simulator.Initialize()
-        simulator.AdvanceTo(duration)
-    return {"wall_s": clock.wall_s, "cpu_s": clock.cpu_s}
+class _StateOnly:
+    """The loop logging state and θ̂, set up as Simulate sets up a run, in
+    slices; ``finish`` copies its logs out as arrays, as Simulate's result
+    holds them (Simulate itself needs the desired state's log)."""
+
+    def __init__(self, prepared: PreparedScenario, boundaries: list[float]):
+        loop = build_loop(
+            prepared,
+            DESIGN,
+            desired_regressor=prepared.desired_regressor(boundaries[-1]),
+            log_period=prepared.integrator.log_period,
+            logged=("state", "estimated_parameters"),
+        )
+        self.boundaries = boundaries
+        self.simulator = LoopSimulator(
+            loop,
+            prepared.q0,
+            prepared.v0,
+            prepared.integrator,
+            plant_changes=prepared.true_arm.changes(),
+            progress=False,
+            duration=boundaries[-1],
+        )
+
+    def advance(self, k: int) -> None:
+        self.simulator.AdvanceTo(self.boundaries[k])
+
+    def finish(self) -> dict:
+        root = self.simulator.simulator.get_context()
+        logs = [sink.FindLog(root) for sink in self.simulator.loop.loggers.values()]
+        arrays = [(log.sample_times().copy(), log.data().copy()) for log in logs]
+        return {"samples": len(arrays[0][0])}
 
 
-def _run(prepared: PreparedScenario, duration: float, log_ports: bool) -> dict:
-    """The run with every analysis output, as ``run`` makes it (building the
-    loop not timed), its parts timed: the simulation (``Simulate``'s own
-    timing), the analysis after it, the report; ``wall_s`` and ``cpu_s``
-    the whole."""
-    loop, duration = design_loop(prepared, DESIGN, duration, log_ports=log_ports)
-    with Stopwatch() as simulated:
-        result = simulate_loop(prepared, loop, duration)
-    with Stopwatch() as reported:
-        report_design(prepared, result)
-    return {
-        "samples": len(result.t),
-        "simulate": result.wall_time_s,
-        "analysis": simulated.wall_s - result.wall_time_s,
-        "report": reported.wall_s,
-        "wall_s": simulated.wall_s + reported.wall_s,
-        "cpu_s": simulated.cpu_s + reported.cpu_s,
-    }
+class _Run:
+    """The run with every analysis output, as ``run`` makes it, in slices;
+    ``finish`` completes its analysis (timed apart: ``analysis_wall_s``) and
+    its report."""
+
+    def __init__(
+        self, prepared: PreparedScenario, boundaries: list[float], log_ports: bool
+    ):
+        loop, duration = design_loop(
+            prepared, DESIGN, boundaries[-1], log_ports=log_ports
+        )
+        self.prepared, self.boundaries = prepared, boundaries
+        self.simulator = ScenarioSimulator(prepared, loop, duration)
+
+    def advance(self, k: int) -> None:
+        self.simulator.AdvanceTo(self.boundaries[k])
+
+    def finish(self) -> dict:
+        with Stopwatch() as analysed:
+            result = self.simulator.result()
+        report_design(self.prepared, result)
+        return {
+            "status": result.status,
+            "samples": len(result.t),
+            "analysis_wall_s": analysed.wall_s,
+        }
+
+
+def _sliced(make: Callable[[list[float]], object], duration: float):
+    """A case of :func:`~blf_drake.bench.slices.interleave_slices`: ``make``
+    of the slice boundaries (one slice: the whole run)."""
+
+    def case(slices: int):
+        return make(slice_boundaries(duration, slices) if slices > 1 else [duration])
+
+    return case
 
 
 def bench_analysis(
     scenarios: dict[str, PreparedScenario],
     duration: float,
     rounds: int | Callable[[float], int],
+    slices: int = SLICES,
 ) -> list[dict]:
     """One row per arm: the run with its analysis against ``state_only``."""
     rows = []
+    count = len(slice_boundaries(duration, slices))
     for arm, prepared in scenarios.items():
         prepared.desired_regressor(duration)  # built once, outside the timings
         cases = {
-            "state_only": lambda p=prepared: _simulate_state_only(p, duration),
-            "run": lambda p=prepared: _run(p, duration, log_ports=False),
-            "ports": lambda p=prepared: _run(p, duration, log_ports=True),
+            "state_only": _sliced(lambda b, p=prepared: _StateOnly(p, b), duration),
+            "run": _sliced(lambda b, p=prepared: _Run(p, b, False), duration),
+            "ports": _sliced(lambda b, p=prepared: _Run(p, b, True), duration),
         }
-        entries = interleave(cases, rounds)
+        entries, _ = interleave_slices(cases, rounds, count)
         row = {
             "arm": arm,
             "design": DESIGN,
@@ -116,6 +149,8 @@ def bench_analysis(
             "duration_s": duration,
             "samples": entries[-1]["results"]["run"]["samples"],
             "repetitions": len(entries),
+            "slices": count,
+            "status": entries[-1]["results"]["run"]["status"],
         }
         row.update(_analysis_numbers(entries))
         rows.append(row)
@@ -125,8 +160,19 @@ def bench_analysis(
 def _analysis_numbers(entries: list[dict]) -> dict:
     """Medians of the times, and of the rounds' ratios with their spread."""
 
+    def parts(result: dict) -> dict[str, float]:
+        # simulate + analysis + report = the run's wall time.
+        analysis = result["analysis_wall_s"]
+        return {
+            "simulate": result["advance_wall_s"],
+            "analysis": analysis,
+            "report": result["finish_wall_s"] - analysis,
+        }
+
+    split = [parts(entry["results"]["run"]) for entry in entries]
+
     def part(key: str) -> list[float]:
-        return [entry["results"]["run"][key] for entry in entries]
+        return [each[key] for each in split]
 
     base = [entry["wall_s"]["state_only"] for entry in entries]
     row = {
@@ -148,9 +194,6 @@ def _analysis_numbers(entries: list[dict]) -> dict:
     )
     row["cpu_share"] = cpu_share(entries)
     row["rounds"] = rounds_record(entries)
-    for entry, record in zip(entries, row["rounds"], strict=True):
-        record["parts_s"] = {
-            key: entry["results"]["run"][key]
-            for key in ("simulate", "analysis", "report")
-        }
+    for each, record in zip(split, row["rounds"], strict=True):
+        record["parts_s"] = each
     return row

@@ -15,7 +15,7 @@ one table build and one controller evaluation cost.
 
 from __future__ import annotations
 
-import math
+import itertools
 import statistics
 import time
 from collections.abc import Callable
@@ -34,7 +34,8 @@ from pydrake.multibody.tree import (
 from pydrake.systems.framework import DiagramBuilder
 
 from blf_drake.bench.loops import DESIGN
-from blf_drake.bench.rounds import interleave, median_of, ratio_keys, ratio_summary
+from blf_drake.bench.rounds import median_of, ratio_keys, ratio_summary
+from blf_drake.bench.slices import interleave_slices
 from blf_drake.law.barriers import make_gain_design
 from blf_drake.law.control_law import ControlGains
 from blf_drake.model.desired_regressor import (
@@ -62,17 +63,64 @@ def _per_call_us(function: Callable, arguments: list) -> float:
     return (time.perf_counter() - start) / len(arguments) * 1e6
 
 
+def _batch_us(batched, q, v, vd) -> float:
+    start = time.perf_counter()
+    batched.calc(q, v, vd)
+    return (time.perf_counter() - start) / len(q) * 1e6
+
+
+#: Slices of a regressor round: the variants take turns every
+#: samples / REGRESSOR_SLICES samples (:mod:`blf_drake.bench.slices`).
+REGRESSOR_SLICES = 20
+
+
+class _PerSample:
+    """A per-sample variant as a sliced run: slice k calls ``function`` on
+    the k-th chunk of ``arguments``."""
+
+    def __init__(self, function: Callable, arguments: list, slices: int):
+        self.function, self.arguments = function, arguments
+        edges = np.linspace(0, len(arguments), slices + 1).round().astype(int)
+        self.chunks = [arguments[a:b] for a, b in itertools.pairwise(edges)]
+
+    def advance(self, k: int) -> None:
+        function = self.function
+        for args in self.chunks[k]:
+            function(*args)
+
+    def finish(self) -> dict:
+        return {"samples": len(self.arguments)}
+
+
+class _Batch:
+    """A batched variant as a sliced run: one call on every sample, in the
+    first slice (a batch cut in chunks would time smaller batches)."""
+
+    def __init__(self, batched, q, v, vd, slices: int):
+        self.batched, self.q, self.v, self.vd = batched, q, v, vd
+
+    def advance(self, k: int) -> None:
+        if k == 0:
+            self.batched.calc(self.q, self.v, self.vd)
+
+    def finish(self) -> dict:
+        return {"samples": len(self.q)}
+
+
 def bench_regressor(
     scenarios: dict[str, PreparedScenario],
     tables: dict[str, DesiredRegressorTable],
     samples: int,
-    rounds: int,
+    rounds: int | Callable[[float], int],
+    slices: int = REGRESSOR_SLICES,
 ) -> list[dict]:
     """µs per sample of each variant of Y (and of one table lookup) per arm,
-    the variants in interleaved rounds (:mod:`blf_drake.bench.rounds`): each
-    ratio to one inverse dynamics is the median of the rounds' ratios."""
+    the variants in interleaved rounds of ``slices`` slices
+    (:mod:`blf_drake.bench.slices`): each ratio to one inverse dynamics is
+    the median of the rounds' ratios."""
     rows = []
     rng = np.random.default_rng(0)
+    slices = max(1, min(slices, samples))
     for arm, prepared in scenarios.items():
         plant = MakeArmPlant(DiagramBuilder(), prepared.scenario.arm_source())
         table = tables[arm]
@@ -82,17 +130,13 @@ def bench_regressor(
 
         full = JointTorqueRegressor(plant, base=False)
         base = JointTorqueRegressor(plant, base=True)
-        batched_full = BatchedJointTorqueRegressor(full)
-        batched_base = BatchedJointTorqueRegressor(base)
-        variants = {
-            "inverse_dynamics": partial(_per_call_us, _inverse_dynamics(plant), states),
-            "online": partial(_per_call_us, base.calc, states),
-            "online_full": partial(_per_call_us, full.calc, states),
-            "autodiff_full": partial(_per_call_us, full.calc_autodiff, states),
-            "autodiff_base": partial(_per_call_us, base.calc_autodiff, states),
-            "batched_full": partial(_batch_us, batched_full, q, v, vd),
-            "batched_base": partial(_batch_us, batched_base, q, v, vd),
-            "table_lookup": partial(_per_call_us, table, [(t,) for t in times]),
+        per_sample = {
+            "inverse_dynamics": (_inverse_dynamics(plant), states),
+            "online": (base.calc, states),
+            "online_full": (full.calc, states),
+            "autodiff_full": (full.calc_autodiff, states),
+            "autodiff_base": (base.calc_autodiff, states),
+            "table_lookup": (table, [(t,) for t in times]),
         }
         num_parameters = {
             "online_full": full.num_parameters,
@@ -102,29 +146,31 @@ def bench_regressor(
         }
         if plant.num_velocities() == 2:
             paper = TwoLinkPaperRegressor(plant)
-            variants["paper_closed_form"] = partial(_per_call_us, paper.calc, states)
+            per_sample["paper_closed_form"] = (paper.calc, states)
             num_parameters["paper_closed_form"] = paper.num_parameters
-        cases = {name: _as_case(measure) for name, measure in variants.items()}
-        entries = interleave(cases, rounds)
-        for name in variants:
+        cases = {
+            name: partial(_PerSample, function, arguments)
+            for name, (function, arguments) in per_sample.items()
+        }
+        for name, regressor in (("batched_full", full), ("batched_base", base)):
+            cases[name] = partial(
+                _Batch, BatchedJointTorqueRegressor(regressor), q, v, vd
+            )
+        entries, _ = interleave_slices(cases, rounds, slices)
+        for name in cases:
             ratios = ratio_summary(entries, name, "inverse_dynamics")
             rows.append(
                 {
                     "arm": arm,
                     "variant": name,
-                    "us_per_sample": median_of(entries, name),
+                    "us_per_sample": median_of(entries, name) / samples * 1e6,
                     **ratio_keys("ratio_to_inverse_dynamics", ratios, "ratio"),
                     "repetitions": len(entries),
+                    "slices": slices,
                     "p": num_parameters.get(name, base.num_parameters),
                 }
             )
     return rows
-
-
-def _as_case(measure: Callable[[], float]) -> Callable[[], dict]:
-    """A per-sample cost in µs as a round's case (``wall_s`` holds the µs:
-    the ratios of a round are of the same samples, timed in turn)."""
-    return lambda: {"wall_s": measure(), "cpu_s": math.nan}
 
 
 def _inverse_dynamics(plant: MultibodyPlant) -> Callable:
@@ -139,12 +185,6 @@ def _inverse_dynamics(plant: MultibodyPlant) -> Callable:
         return plant.CalcInverseDynamics(context, vd, forces)
 
     return inverse_dynamics
-
-
-def _batch_us(batched, q, v, vd) -> float:
-    start = time.perf_counter()
-    batched.calc(q, v, vd)
-    return (time.perf_counter() - start) / len(q) * 1e6
 
 
 # ----------------------------------------------------------------- Yd table

@@ -1,9 +1,11 @@
 """The closed-loop row's numbers, from its interleaved rounds.
 
 Every ratio of wall times is the median of the rounds' ratios, each
-computed within its round (:mod:`blf_drake.bench.rounds`); every time is
+computed within its round (:mod:`blf_drake.bench.slices`); every time is
 the median of the rounds' times; steps and derivative evaluations are the
-last round's (the same in every round: the runs are deterministic).
+warm-up's, a run in one piece (the runs are deterministic: every round's
+are the same), the cost per evaluation the rounds' own (their runs cut in
+slices, each boundary possibly ending one error-controlled step early).
 """
 
 from __future__ import annotations
@@ -20,8 +22,12 @@ from blf_drake.bench.rounds import (
 CASES = ("this", "drake_idc", "python_floor", "plant_only")
 
 
-def compare_rounds(entries: list[dict], duration: float) -> dict:
-    """The row's times, ratios (median, spread, every round's) and counts."""
+def compare_rounds(
+    entries: list[dict], duration: float, warm: dict[str, dict] | None = None
+) -> dict:
+    """The row's times, ratios (median, spread, every round's) and counts
+    (``warm``: the warm-up's results, a run in one piece; without it the
+    last round's)."""
     wall = {case: median_of(entries, case) for case in CASES}
     row: dict = {f"wall_s_{case}": wall[case] for case in CASES}
     row.update({f"cpu_s_{case}": median_of(entries, case, "cpu_s") for case in CASES})
@@ -30,12 +36,14 @@ def compare_rounds(entries: list[dict], duration: float) -> dict:
     row["realtime_factor"] = duration / wall["this"]
     row["realtime_factor_drake_idc"] = duration / wall["drake_idc"]
     last = entries[-1]["results"]
+    whole = warm or last
     for case in CASES:
-        row[f"steps_{case}"] = last[case]["steps"]
+        row[f"steps_{case}"] = whole[case]["steps"]
+        row[f"derivative_evaluations_{case}"] = whole[case]["derivative_evaluations"]
+        row[f"slice_steps_added_{case}"] = last[case]["steps"] - whole[case]["steps"]
         evaluations = last[case]["derivative_evaluations"]
-        row[f"derivative_evaluations_{case}"] = evaluations
         row[f"us_per_derivative_{case}"] = wall[case] / evaluations * 1e6
-    row.update(_per_evaluation(row))
+    row.update(_per_evaluation(row, last))
     row["rounds"] = rounds_record(entries)
     return row
 
@@ -51,15 +59,16 @@ def _ratios(entries: list[dict]) -> dict:
     return row
 
 
-def _per_evaluation(row: dict) -> dict:
+def _per_evaluation(row: dict, timed: dict) -> dict:
     """(a)/(b) = (evaluations a / evaluations b) x (cost a / cost b): the
-    cost ratio per evaluation is the median ratio over the evaluations'."""
-    evaluations = (
-        row["derivative_evaluations_this"] / row["derivative_evaluations_drake_idc"]
-    )
-    floor_evaluations = (
-        row["derivative_evaluations_this"] / row["derivative_evaluations_python_floor"]
-    )
+    cost ratio per evaluation is the median ratio over the evaluations' of
+    the timed runs (``timed``: a round's results)."""
+
+    def evaluations_of(case: str) -> int:
+        return timed[case]["derivative_evaluations"]
+
+    evaluations = evaluations_of("this") / evaluations_of("drake_idc")
+    floor_evaluations = evaluations_of("this") / evaluations_of("python_floor")
     return {
         # How stiff the closed loop is against Drake's loop on the same path.
         "steps_ratio_to_drake_idc": row["steps_this"] / row["steps_drake_idc"],

@@ -14,11 +14,12 @@ wall and CPU times, integrator steps and derivative evaluations, and says
 whether run (a) is a valid timing: a run that ended past the barrier (or
 not finite) timed a diverged simulation, not the controller.
 
-The four cases run as (a), (b), (d), (c) in interleaved rounds
-(:mod:`blf_drake.bench.rounds`), after one untimed run of each; every
-ratio is the median of the rounds' ratios (:mod:`.loop_ratios`). Long
-cases are repeated as the short ones are (at least five rounds): one
-disturbed run of a long case decided its ratio before.
+The four cases run as (a), (b), (d), (c) in interleaved rounds, after one
+untimed run of each, every round's runs cut in :data:`~.slices.SLICES`
+slices taken in turn (:mod:`blf_drake.bench.slices`: the contestants see
+the machine at the same moments); every ratio is the median of the
+rounds' ratios (:mod:`.loop_ratios`). Long cases are repeated as the short
+ones are (at least five rounds).
 """
 
 from __future__ import annotations
@@ -35,7 +36,8 @@ from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, Leaf
 from pydrake.systems.primitives import ConstantVectorSource
 
 from blf_drake.bench.loop_ratios import compare_rounds
-from blf_drake.bench.rounds import Stopwatch, interleave
+from blf_drake.bench.rounds import Stopwatch
+from blf_drake.bench.slices import SLICES, interleave_slices, slice_boundaries
 from blf_drake.model.arms import ArmSource, add_arm
 from blf_drake.model.desired_regressor import DesiredRegressorTable
 from blf_drake.model.dynamics import inverse_dynamics
@@ -232,14 +234,20 @@ def bench_closed_loop(
     tables: dict[str, DesiredRegressorTable],
     duration: float,
     rounds: int | Callable[[float], int],
+    slices: int = SLICES,
 ) -> list[dict]:
     """One row per arm and integrator: (a), (b), (d), (c) side by side.
 
-    The four cases run in interleaved rounds (:mod:`blf_drake.bench.rounds`:
-    a warm-up run of each, then ``rounds`` rounds, a count or a function of
-    the warm-up's seconds); each ratio is the median of the rounds' ratios.
+    The four cases run in interleaved rounds of ``slices`` slices each
+    (:mod:`blf_drake.bench.slices`: a warm-up run of each in one slice,
+    then ``rounds`` rounds, a count or a function of the warm-up's
+    seconds); each ratio is the median of the rounds' ratios. Steps and
+    derivative evaluations are the warm-up's (a run in one piece, as a
+    user runs it); each slice boundary may end one error-controlled step
+    early (``slice_steps_added_*``: how many the cut added).
     """
     rows = []
+    boundaries = slice_boundaries(duration, slices)
     for arm, prepared in scenarios.items():
         source = prepared.scenario.arm_source()
         loop = build_loop(
@@ -256,16 +264,17 @@ def bench_closed_loop(
         for integrator_name, integrator in INTEGRATORS.items():
             timed = {
                 name: functools.partial(
-                    _timed_case,
+                    _LoopRun,
                     *built,
                     prepared,
                     duration,
                     integrator,
                     loop if name == "this" else None,
+                    boundaries,
                 )
                 for name, built in cases.items()
             }
-            entries = interleave(timed, rounds)
+            entries, warm = interleave_slices(timed, rounds, len(boundaries))
             error_ratio = entries[-1]["results"]["this"]["error_over_delta"]
             row = {
                 "arm": arm,
@@ -273,8 +282,9 @@ def bench_closed_loop(
                 "scenario": prepared.scenario.name,
                 "duration_s": duration,
                 "repetitions": len(entries),
+                "slices": len(boundaries),
             }
-            row.update(compare_rounds(entries, duration))
+            row.update(compare_rounds(entries, duration, warm))
             valid, reason = timing_validity(error_ratio)
             row.update(
                 final_error_over_delta=error_ratio, valid=valid, invalid_reason=reason
@@ -283,19 +293,45 @@ def bench_closed_loop(
     return rows
 
 
-def _timed_case(
-    diagram: Diagram,
-    plant: MultibodyPlant,
-    prepared: PreparedScenario,
-    duration: float,
-    integrator: IntegratorSettings,
-    loop: ClosedLoop | None,
-) -> dict:
-    """One timed run of a case (:func:`simulate_once`); with ``loop`` (case
-    (a)) its ``error_over_delta`` at the end too."""
-    stats, simulator = simulate_once(
-        diagram, plant, prepared.q0, prepared.v0, duration, integrator
-    )
-    if loop is not None:
-        stats["error_over_delta"] = error_over_delta(loop, simulator)
-    return stats
+class _LoopRun:
+    """One run of a case in slices (a :class:`~blf_drake.bench.slices.SlicedRun`):
+    set up as :func:`simulate_once` sets it up; slice k advances it to the
+    k-th of ``boundaries`` (all of them in one slice when ``slices`` is 1),
+    the first ``Initialize`` too; ``finish`` reads the steps, derivative
+    evaluations and, with ``loop`` (case (a)), ``error_over_delta``."""
+
+    def __init__(
+        self,
+        diagram: Diagram,
+        plant: MultibodyPlant,
+        prepared: PreparedScenario,
+        duration: float,
+        integrator: IntegratorSettings,
+        loop: ClosedLoop | None,
+        boundaries: list[float],
+        slices: int,
+    ):
+        self.simulator = simulator = Simulator(diagram)
+        ApplySimulatorConfig(integrator.to_simulator_config(), simulator)
+        context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+        plant.SetPositions(context, prepared.q0)
+        plant.SetVelocities(context, prepared.v0)
+        self.loop = loop
+        self.boundaries = boundaries if slices > 1 else [duration]
+
+    def advance(self, k: int) -> None:
+        if k == 0:
+            self.simulator.Initialize()
+        self.simulator.AdvanceTo(self.boundaries[k])
+
+    def finish(self) -> dict:
+        simulator = self.simulator
+        stats = {
+            "steps": simulator.get_num_steps_taken(),
+            "derivative_evaluations": (
+                simulator.get_integrator().get_num_derivative_evaluations()
+            ),
+        }
+        if self.loop is not None:
+            stats["error_over_delta"] = error_over_delta(self.loop, simulator)
+        return stats

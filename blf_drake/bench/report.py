@@ -91,7 +91,9 @@ CLOSED_LOOP_TIMINGS = frozenset(
 
 def _closed_loop_notes(rows: list[dict]) -> list[str]:
     notes = [
-        "Times: medians over the rounds; (a)/(b) and every ratio: the median "
+        "Times: medians over the rounds, each round's runs cut in "
+        f"{rows[0].get('slices', 1) if rows else 1} slices taken in turn; "
+        "(a)/(b) and every ratio: the median "
         "of the rounds' ratios, spread [min–max]; cpu a/b: the same of CPU "
         "times; cpu/wall: CPU over wall time (1 alone on a core).",
         "(a)/(b) = derivs a/b × µs a/b.",

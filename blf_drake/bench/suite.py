@@ -6,14 +6,18 @@ rounds do. Every comparison runs in interleaved rounds
 (:mod:`blf_drake.bench.rounds`): one untimed warm-up run of each
 contestant, then at least :data:`~blf_drake.bench.rounds.MIN_ROUNDS`
 rounds (more for short cases, up to about
-:data:`~blf_drake.bench.rounds.ROUND_BUDGET_S` s of them), each running
-every contestant once in turn (the order alternating), the garbage
+:data:`~blf_drake.bench.rounds.ROUND_BUDGET_S` s of them), the garbage
 collector treated alike for all; each ratio is computed within its round
 and the reported ratio is the median of the rounds' ratios, with its
 spread ([min, max], the interquartile range, every round's ratio: keys
 ``ratio_spread``, ``ratio_iqr``, ``ratio_rounds`` for a row's headline
-ratio). ``--quick`` makes two rounds of a short horizon (for the test
-suite).
+ratio). Within a round of the closed loops, the analysis and the
+regressor, the contestants take turns every few milliseconds
+(:mod:`blf_drake.bench.slices`: each run cut in slices, slice k of every
+contestant before slice k + 1 of any): this machine's speed moves from
+second to second by itself, and contestants run a second apart did not
+see the same machine. ``--quick`` makes two rounds of a short horizon
+(for the test suite).
 
 Wall and CPU time. Every case's wall time (``time.perf_counter``) and CPU
 time (``time.process_time``) of the same span are kept per round, and
@@ -204,7 +208,7 @@ SWEEP_SECONDS = 5.0
 #: Rounds of the sweep comparison (each round is two whole sweeps).
 SWEEP_ROUNDS = MIN_ROUNDS
 #: Runs of the sweep-overhead row (after one warm-up run).
-OVERHEAD_RUNS = 8
+OVERHEAD_RUNS = 20
 #: ``--quick``: rounds of every comparison, seconds simulated.
 QUICK_ROUNDS, QUICK_SECONDS = 2, 0.2
 
@@ -232,13 +236,12 @@ def run(quick: bool = False, scaling: bool = False, hardware: bool = False) -> d
     the ``hardware`` section too (:mod:`blf_drake.bench.hardware_timing`)."""
     # Rounds: a count (--quick), or as many as fill the budget (at least 5).
     rounds = QUICK_ROUNDS if quick else rounds_for
-    fixed_rounds = QUICK_ROUNDS if quick else MIN_ROUNDS
     duration = QUICK_SECONDS if quick else CLOSED_LOOP_SECONDS
     sweep_seconds = QUICK_SECONDS if quick else SWEEP_SECONDS
     scenarios = bench_scenarios(duration)
     yd_rows, tables = bench_yd_table(scenarios, 1 if quick else 3)
     closed_loop = bench_closed_loop(scenarios, tables, duration, rounds)
-    regressor = bench_regressor(scenarios, tables, 50 if quick else 1000, fixed_rounds)
+    regressor = bench_regressor(scenarios, tables, 50 if quick else 1000, rounds)
     analysis_rows = bench_analysis(scenarios, duration, rounds)
     overhead = [bench_sweep_overhead(2 if quick else OVERHEAD_RUNS, sweep_seconds)]
     sweep_rows = []
