@@ -205,8 +205,9 @@ CLOSED_LOOP_SECONDS = 10.0
 #: The sweep of ``sweep_scaling``: runs, and seconds simulated per run.
 SWEEP_RUNS = 20
 SWEEP_SECONDS = 5.0
-#: Rounds of the sweep comparison (each round is two whole sweeps).
-SWEEP_ROUNDS = MIN_ROUNDS
+#: Rounds of the sweep comparison (each round is two whole sweeps, about
+#: a minute: its speedup scatters by 1.45-1.92 over the rounds here).
+SWEEP_ROUNDS = 7
 #: Runs of the sweep-overhead row (after one warm-up run).
 OVERHEAD_RUNS = 20
 #: ``--quick``: rounds of every comparison, seconds simulated.
