@@ -8,7 +8,8 @@ loop.
   controller evaluation;
 - :mod:`.rounds`: how every comparison is timed (interleaved rounds, the
   median of the rounds' ratios, wall and CPU time); :mod:`.loop_ratios`:
-  the closed-loop row from its rounds;
+  the closed-loop row from its rounds; :mod:`.slices`: rounds whose
+  contestants take turns slice by slice (closed loops, analysis, regressor);
 - :mod:`.analysis`: a run's analysis against the state-only run;
 - :mod:`.sweep_overhead`: one sweep run's wall time, part by part;
 - :mod:`.sweep_scaling`: sweep runs per second against worker processes;
