@@ -83,3 +83,36 @@ def test_a_column_of_times_broadcasts():
     for k, t in enumerate(times):
         for got, want in zip(batch, trajectory.Eval(t), strict=True):
             np.testing.assert_allclose(got[k], want, rtol=1e-15, atol=1e-16)
+
+
+def test_the_source_evaluates_each_time_once_and_serves_any_context():
+    """The source keeps the last time's sample: two contexts taking turns
+    at different times each read their own time's trajectory, and a time
+    read again (a new step from the last stage's time) costs no evaluation."""
+    trajectory = SineRamp(AMPLITUDE, FREQUENCY, RAMP, OFFSET)
+    calls = []
+
+    class Counted:
+        num_joints = trajectory.num_joints
+
+        def Eval(self, t):
+            calls.append(t)
+            return trajectory.Eval(t)
+
+    source = DesiredTrajectorySource(Counted())
+    contexts = [source.CreateDefaultContext() for _ in range(2)]
+    state, acceleration = source.get_output_port(0), source.get_output_port(1)
+    for t in (0.5, 0.5, 1.25, 3.0):
+        for k, context in enumerate(contexts):
+            context.SetTime(t + k)
+            q, qd, qdd = trajectory.Eval(t + k)
+            np.testing.assert_array_equal(state.Eval(context), np.concatenate([q, qd]))
+            np.testing.assert_array_equal(acceleration.Eval(context), qdd)
+    # It keeps one time: contexts taking turns at different times each cost
+    # a call, the 0.5 and 1.5 read again among them too.
+    assert calls == [0.5, 1.5, 0.5, 1.5, 1.25, 2.25, 3.0, 4.0]
+    context = contexts[0]
+    for _ in range(3):  # the last time, read again: no new call
+        context.SetTime(4.0)
+        state.Eval(context)
+    assert calls[-1] == 4.0 and len(calls) == 8

@@ -166,19 +166,21 @@ class BarrierMonitor:
     def _check_barrier(self, root_context, t: float) -> EventStatus | None:
         # e = qd − q straight from the source and the plant: reading the
         # controller's port would compute τ once more per step.
+        # (ndarray methods, not np.any / np.all: this runs at every step.)
         e = self._loop.tracking_error(root_context)
         Delta = self._loop.Delta
+        abs_e = np.abs(e)
         if self._loop.stop_at_barrier:
-            read = e
+            read = abs_e
             if self._noise is not None:
                 w = self._noise.GetOutputPort("noise").Eval(
                     self._noise.GetMyContextFromRoot(root_context)
                 )
-                read = e - w[: e.size]
-            if np.any(np.abs(read) >= self._cap):
+                read = np.abs(e - w[: e.size])
+            if (read >= self._cap).any():
                 self.cap_times.append(t)
-        ratio = np.abs(e) / Delta
-        if np.all(ratio < 1.0):
+        ratio = abs_e / Delta
+        if (ratio < 1.0).all():
             return None
         if self.first_violation_time is None:
             self.first_violation_time = t
