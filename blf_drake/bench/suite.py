@@ -115,7 +115,7 @@ from blf_drake.bench.loops import (
     timing_validity,
 )
 from blf_drake.bench.report import format_report
-from blf_drake.bench.rounds import MIN_ROUNDS, rounds_for
+from blf_drake.bench.rounds import rounds_for
 from blf_drake.bench.sweep_overhead import (
     OVERHEAD_TARGET,
     bench_sweep_overhead,
