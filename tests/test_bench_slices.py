@@ -113,6 +113,9 @@ def test_slice_boundaries_lie_on_the_grid_and_end_at_the_duration(duration):
     times = slice_boundaries(duration, 100)
     assert times[-1] == duration
     assert 1 <= len(times) <= 100
+    # The count a round runs gives these times again; one slice, the end.
+    assert slice_boundaries(duration, len(times)) == times
+    assert slice_boundaries(duration, 1) == [duration]
     assert all(b > a for a, b in itertools.pairwise(times))
     for t in times[:-1]:
         assert t / SLICE_QUANTUM_S == pytest.approx(round(t / SLICE_QUANTUM_S))
@@ -151,7 +154,7 @@ def test_a_run_cut_in_slices_ends_where_the_whole_run_ends(integrator):
     states, steps = [], []
     for slices in (1, len(boundaries)):
         run = _LoopRun(
-            diagram, plant, prepared, duration, settings, None, boundaries, slices
+            diagram, plant, prepared.q0, prepared.v0, duration, settings, None, slices
         )
         for k in range(slices):
             run.advance(k)

@@ -117,12 +117,8 @@ class _Run:
 
 def _sliced(make: Callable[[list[float]], object], duration: float):
     """A case of :func:`~blf_drake.bench.slices.interleave_slices`: ``make``
-    of the slice boundaries (one slice: the whole run)."""
-
-    def case(slices: int):
-        return make(slice_boundaries(duration, slices) if slices > 1 else [duration])
-
-    return case
+    of the slice boundaries."""
+    return lambda slices: make(slice_boundaries(duration, slices))
 
 
 def bench_analysis(

@@ -180,24 +180,12 @@ def simulate_once(
     integrator: IntegratorSettings,
 ) -> tuple[dict, Simulator]:
     """Wall and CPU time of Initialize + AdvanceTo (``wall_s``, ``cpu_s``),
-    steps and derivative evaluations."""
-    simulator = Simulator(diagram)
-    ApplySimulatorConfig(integrator.to_simulator_config(), simulator)
-    plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    plant.SetPositions(plant_context, q0)
-    plant.SetVelocities(plant_context, v0)
+    steps and derivative evaluations: a :class:`_LoopRun` in one slice."""
+    run = _LoopRun(diagram, plant, q0, v0, duration, integrator, None, 1)
     with Stopwatch() as clock:
-        simulator.Initialize()
-        simulator.AdvanceTo(duration)
-    stats = {
-        "wall_s": clock.wall_s,
-        "cpu_s": clock.cpu_s,
-        "steps": simulator.get_num_steps_taken(),
-        "derivative_evaluations": (
-            simulator.get_integrator().get_num_derivative_evaluations()
-        ),
-    }
-    return stats, simulator
+        run.advance(0)
+    stats = {"wall_s": clock.wall_s, "cpu_s": clock.cpu_s, **run.finish()}
+    return stats, run.simulator
 
 
 def error_over_delta(loop: ClosedLoop, simulator: Simulator) -> float:
@@ -247,7 +235,7 @@ def bench_closed_loop(
     early (``slice_steps_added_*``: how many the cut added).
     """
     rows = []
-    boundaries = slice_boundaries(duration, slices)
+    count = len(slice_boundaries(duration, slices))
     for arm, prepared in scenarios.items():
         source = prepared.scenario.arm_source()
         loop = build_loop(
@@ -266,15 +254,15 @@ def bench_closed_loop(
                 name: functools.partial(
                     _LoopRun,
                     *built,
-                    prepared,
+                    prepared.q0,
+                    prepared.v0,
                     duration,
                     integrator,
                     loop if name == "this" else None,
-                    boundaries,
                 )
                 for name, built in cases.items()
             }
-            entries, warm = interleave_slices(timed, rounds, len(boundaries))
+            entries, warm = interleave_slices(timed, rounds, count)
             error_ratio = entries[-1]["results"]["this"]["error_over_delta"]
             row = {
                 "arm": arm,
@@ -282,7 +270,7 @@ def bench_closed_loop(
                 "scenario": prepared.scenario.name,
                 "duration_s": duration,
                 "repetitions": len(entries),
-                "slices": len(boundaries),
+                "slices": count,
             }
             row.update(compare_rounds(entries, duration, warm))
             valid, reason = timing_validity(error_ratio)
@@ -295,8 +283,8 @@ def bench_closed_loop(
 
 class _LoopRun:
     """One run of a case in slices (a :class:`~blf_drake.bench.slices.SlicedRun`):
-    set up as :func:`simulate_once` sets it up; slice k advances it to the
-    k-th of ``boundaries`` (all of them in one slice when ``slices`` is 1),
+    the Simulator made with ``integrator`` and the plant at (q0, v0); slice
+    k advances it to the k-th of ``slice_boundaries(duration, slices)``,
     the first ``Initialize`` too; ``finish`` reads the steps, derivative
     evaluations and, with ``loop`` (case (a)), ``error_over_delta``."""
 
@@ -304,20 +292,20 @@ class _LoopRun:
         self,
         diagram: Diagram,
         plant: MultibodyPlant,
-        prepared: PreparedScenario,
+        q0: np.ndarray,
+        v0: np.ndarray,
         duration: float,
         integrator: IntegratorSettings,
         loop: ClosedLoop | None,
-        boundaries: list[float],
         slices: int,
     ):
         self.simulator = simulator = Simulator(diagram)
         ApplySimulatorConfig(integrator.to_simulator_config(), simulator)
         context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-        plant.SetPositions(context, prepared.q0)
-        plant.SetVelocities(context, prepared.v0)
+        plant.SetPositions(context, q0)
+        plant.SetVelocities(context, v0)
         self.loop = loop
-        self.boundaries = boundaries if slices > 1 else [duration]
+        self.boundaries = slice_boundaries(duration, slices)
 
     def advance(self, k: int) -> None:
         if k == 0:

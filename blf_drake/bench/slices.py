@@ -39,8 +39,9 @@ from blf_drake.bench.rounds import Stopwatch, quiet_gc
 #: Slices per run of a closed loop.
 SLICES = 100
 #: A simulation's slice boundaries are multiples of this [s] (the fixed
-#: step and the error-controlled integrator's largest step: a boundary on
-#: the step grid ends no step early).
+#: step and the error-controlled integrator's largest step). A boundary
+#: still ends one step early about every other time (the steps' times
+#: are sums of 1e-3, a boundary its multiple): about 50 steps in 10,000.
 SLICE_QUANTUM_S = 1e-3
 
 
@@ -64,7 +65,9 @@ def slice_boundaries(
     """The times a simulation of ``duration`` s is advanced to, one per
     slice: about ``duration / slices`` apart, on the ``quantum`` grid,
     increasing, the last ``duration`` itself (fewer than ``slices`` when
-    the grid is coarser)."""
+    the grid is coarser; one slice: ``[duration]``). Asked again for as
+    many slices as it gave, it gives the same times (a case made for the
+    count :func:`interleave_slices` runs advances to ``duration``)."""
     if not (duration > 0.0 and math.isfinite(duration)):
         raise ValueError(f"duration = {duration!r}: must be finite and > 0")
     steps = max(1, round(duration / quantum))
